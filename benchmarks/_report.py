@@ -20,10 +20,16 @@ HONESTY = """\
   regressed as (cos, sin). The ICP variant (point-to-point on flat points, or
   GICP on points extruded to z = 0.2 m; 5 or 10 cm voxels; correspondences
   within 0.5 m) is chosen by its ATE on the first rows of the training span
-  (`info` in `results.json` has every candidate's figure). PoseFusion's
-  noise is fitted on the network's predictions on the training span against
-  its targets (in-sample predictions: their errors are smaller than on new
-  data, so the fusion trusts the networks more than it should).
+  (`info` in `results.json` has every candidate's figure). "thesis +
+  PoseFusion" fits its noise on the networks' predictions on the training
+  span (in-sample: their errors are smaller than on new data, so it trusts
+  the networks more than it should); "joint seq2seq + PoseFusion" fits it on
+  predictions for the last 30 % of the training span by a network trained
+  on the first 70 % (held out), and calibrates the odometry there too.
+  "calibrated odometry" fits its 3x3 increment correction on the training
+  span. The joint network's settings (`peers.JOINT`: front end of 8 tokens,
+  20 epochs) were chosen on a validation run of another trajectory
+  (`benchmarks/bench_architectures.py`), never on a test span.
 - Rows are those of the thesis synchronization (room: every rear scan, 10 Hz;
   Intel: every scan); the room's true pose is the nearest ground-truth message
   (20 Hz, so up to 25 ms away).

@@ -35,6 +35,7 @@ from seq2seq_pose._filters import median_slope_filter
 from seq2seq_pose._fusion import compose, se2_increments
 from seq2seq_pose.exceptions import DataWarning
 from seq2seq_pose.experiment import pipeline_stages
+from seq2seq_pose.pipelines import make_pose_pipeline
 
 
 @dataclass
@@ -308,3 +309,114 @@ def relative(split, cache):
     fitted = fitted_thesis(split, cache, relative=True)
     info = {"fit_s": dict(fitted["model"].fit_seconds_)}
     return Estimate(fitted["stages"]["test"], info)
+
+
+# --------------------------------------------------------------------------
+# beyond the thesis: calibrated odometry, the joint pose network, fusion
+# --------------------------------------------------------------------------
+# The joint network's settings, chosen on a validation run (the "random"
+# trajectory, seed 7: neither the training nor the test run).
+JOINT = {"front_end_stride": 8, "max_epochs": 20}
+HELD_OUT = 0.3  # last share of the training span the fusion noise is fitted on
+
+
+@register(
+    "calibrated odometry",
+    role="improved",
+    summary="wheel odometry whose increments are corrected by a 3x3 matrix "
+    "fitted on the training span (PoseFusion(odometry_correction='linear'))",
+)
+def calibrated_odometry(split, cache):
+    train_odom, target = odometry_poses(split.train), split.train_target
+    fusion = PoseFusion(odometry_correction="linear").fit(train_odom, target, target)
+    matrix = fusion.odometry_matrix_
+    u = se2_increments(odometry_poses(split.test)) @ matrix
+    return Estimate({"raw": compose(_start_pose(split), u)}, {"matrix": matrix})
+
+
+def _joint_network(split, epochs: int):
+    """The joint pose network (x, y, yaw words) behind a front end, learning
+    the correction to the odometry pose, with the data set's beams and
+    features (those of its thesis position pipeline)."""
+    thesis = split.make_model().position.get_params()
+    pipe = make_pose_pipeline(
+        decimate__steps=thesis["decimate__steps"],
+        select__features=thesis["select__features"],
+        model__estimator__random_state=split.settings.seed,
+        model__estimator__front_end_stride=JOINT["front_end_stride"],
+        model__estimator__max_epochs=epochs,
+        # corrections beyond any clip: the words are those of the training span
+        model__estimator__target_clip=None,
+    )
+    return OdometryRelative(
+        pipe, base=("odom.x", "odom.y", "odom.yaw"), angular=[None, None, "degrees"]
+    )
+
+
+def _joint_fit(split, rows: slice):
+    target = split.train_target[rows]
+    degrees = np.column_stack([target[:, :2], np.degrees(target[:, 2])])
+    # quick and tiny modes shorten the thesis network's 20 epochs to 5 and 1
+    short = split.settings.epochs[1]
+    epochs = JOINT["max_epochs"] if short is None else 4 * short
+    model = _joint_network(split, epochs)
+    return _timed(_quiet, model.fit, split.train.iloc[rows], degrees)
+
+
+def _radians(stages: dict) -> dict:
+    return {
+        k: np.column_stack([v[:, :2], np.radians(v[:, 2])]) for k, v in stages.items()
+    }
+
+
+def fitted_joint(split, cache) -> dict:
+    """The joint network on the whole training span and, for the fusion, on
+    its first 70 % with predictions on the held-out rest (once per split)."""
+    if "joint" not in cache:
+        cut = int(round(len(split.train) * (1 - HELD_OUT)))
+        model, fit_s = _joint_fit(split, slice(None))
+        early, early_s = _joint_fit(split, slice(0, cut))
+        held = _quiet(early.predict_stages, split.train.iloc[cut:])["raw"]
+        cache["joint"] = {
+            "test": _radians(_quiet(model.predict_stages, split.test)),
+            "held_out": _radians({"raw": held})["raw"],
+            "cut": cut,
+            "fit_s": {"full span": fit_s, "first 70 %": early_s},
+        }
+    return cache["joint"]
+
+
+@register(
+    "joint seq2seq (front end, relative)",
+    role="improved",
+    summary="one seq2seq network decodes x, y and yaw words, 8 beams per encoder "
+    "step (learned front end), as the correction to the odometry pose",
+    headline="filtered",
+)
+def joint(split, cache):
+    fitted = fitted_joint(split, cache)
+    return Estimate(fitted["test"], {"fit_s": fitted["fit_s"]["full span"]})
+
+
+@register(
+    "joint seq2seq + PoseFusion (held-out, calibrated)",
+    role="improved",
+    summary="the joint network's raw poses fused with the calibrated odometry; "
+    "noise fitted on predictions for the held-out last 30 % of the training span",
+    headline="smooth (RTS)",
+)
+def joint_fusion(split, cache):
+    fitted = fitted_joint(split, cache)
+    cut = fitted["cut"]
+    train_odom = odometry_poses(split.train)
+    odom, measured = odometry_poses(split.test), fitted["test"]["raw"]
+    out, info = {}, {"fit_s": fitted["fit_s"]}
+    for mode, stage in (("smooth", "smooth (RTS)"), ("filter", "filter (EKF, causal)")):
+        fusion = PoseFusion(mode=mode, odometry_correction="linear").fit(
+            train_odom[cut:], fitted["held_out"], split.train_target[cut:]
+        )
+        out[stage] = fusion.filter(odom, measured, initial_pose=_start_pose(split))
+    info.update(
+        measurement_std=fusion.measurement_std_, odometry_matrix=fusion.odometry_matrix_
+    )
+    return Estimate(out, info)

@@ -87,7 +87,9 @@ def _configurations() -> dict:
 def _room(settings, state) -> dict:
     split = room_split(settings)
     state["room"] = split, {}
-    rows, info = peers.evaluate(split, score, cache=state["room"][1])
+    rows, info = peers.evaluate(
+        split, score, names=state.get("configs"), cache=state["room"][1]
+    )
     train_s, test_s = settings.room_durations
     return {
         "settings": {
@@ -106,7 +108,7 @@ def _room(settings, state) -> dict:
 
 def _intel(settings, state) -> dict:
     split = intel_split(settings)
-    rows, info = peers.evaluate(split, score)
+    rows, info = peers.evaluate(split, score, names=state.get("configs"))
     return {
         "settings": {
             "split": "first 60 % / last 40 % of the scan span",
@@ -204,6 +206,14 @@ def parse(argv):
         metavar="SECTION",
         help=f"sections to run, of {', '.join(SECTIONS)}",
     )
+    parser.add_argument(
+        "--configs",
+        nargs="+",
+        choices=list(peers.REGISTRY),
+        metavar="NAME",
+        help="configurations to compare (default: all): "
+        + "; ".join(repr(n) for n in peers.REGISTRY),
+    )
     return parser.parse_args(argv)
 
 
@@ -216,7 +226,7 @@ def main(argv=None) -> dict:
         "meta": {**machine_info(), "settings": settings, "loadavg_start": loadavg()},
         "sections": {},
     }
-    state: dict = {}
+    state: dict = {"configs": args.configs}
     for name in args.only or SECTIONS:
         print(f"[{time.perf_counter() - begin:6.0f} s] {name} ...", flush=True)
         start, load = time.perf_counter(), loadavg()

@@ -64,7 +64,6 @@ import inspect
 from numbers import Integral, Real
 
 import numpy as np
-import pandas as pd
 from scipy import ndimage
 from sklearn import get_config
 from sklearn.base import (
@@ -90,6 +89,7 @@ from sklearn.utils.metadata_routing import (
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import wrap_angle
+from ._validation import group_codes
 
 _PERIODS = {None: np.nan, "radians": 2 * np.pi, "degrees": 360.0}
 
@@ -166,29 +166,9 @@ def _max_slopes(max_slope, n_columns: int) -> np.ndarray:
 
 
 def _check_groups(groups, n_samples: int) -> np.ndarray | None:
-    """Integer codes ``0 .. k-1`` of the group labels (any hashable values,
-    mixed types included), or a ValueError naming ``groups``."""
-    if groups is None:
-        return None
-    # A list as objects: [0, "a"] stays two labels, not the strings "0", "a".
-    labels = np.asarray(groups, dtype=object if isinstance(groups, list) else None)
-    if labels.shape != (n_samples,):
-        raise ValueError(
-            f"groups must have shape ({n_samples},) like the rows of y, "
-            f"got {labels.shape}"
-        )
-    try:
-        codes, _ = pd.factorize(labels, use_na_sentinel=True)
-    except TypeError as exc:  # unhashable labels
-        raise ValueError(f"groups must hold hashable labels ({exc})") from None
-    missing = np.flatnonzero(codes < 0)
-    if missing.size:
-        # A row of no recording has no neighbours to be filtered with.
-        raise ValueError(
-            f"groups has {missing.size} missing label(s) (NaN or None), at rows "
-            f"{missing[:5].tolist()}; give every row the group of its recording"
-        )
-    return codes
+    """Integer codes of the group labels: a row of no recording (a missing
+    label) has no neighbours to be filtered with, so it is an error."""
+    return group_codes(groups, n_samples)
 
 
 def _per_group(func, y: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
@@ -598,6 +578,12 @@ class MedianSlopeFilter(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
             raise InvalidParameterError(
                 f"{type(self).__name__}(estimator=None) can only filter arrays "
                 "(call .filter(y)); fit needs an estimator with fit and predict"
+            )
+        if isinstance(self.estimator, type):  # has fit and predict, cannot clone
+            raise InvalidParameterError(
+                f"The 'estimator' parameter of {type(self).__name__} must be an "
+                f"estimator instance, got the class {self.estimator.__name__}; "
+                f"use {self.estimator.__name__}()"
             )
         if get_config()["enable_metadata_routing"]:
             routed = process_routing(self, "fit", **fit_params)["estimator"]["fit"]

@@ -153,6 +153,14 @@ _TWO_PI = 2.0 * math.pi
 # --------------------------------------------------------------------------
 # SE(2) helpers
 # --------------------------------------------------------------------------
+_EYE = np.eye(3)
+# The odometry correction is fitted on increments over this many rows: per
+# row, timing jitter between the odometry and the reference is a large part
+# of each increment, and least squares on noisy regressors shrinks the
+# matrix towards zero (errors in variables); over 1 s (10 rows) it is small.
+_CORRECTION_SEGMENT = 10
+
+
 def se2_increments(poses: np.ndarray) -> np.ndarray:
     """Body-frame motion between consecutive poses, ``inverse(p[k-1]) o p[k]``.
 
@@ -216,6 +224,23 @@ def _pose_errors(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
     err = estimate - truth
     err[:, 2] = angle_difference(estimate[:, 2], truth[:, 2])
     return err
+
+
+def _fit_correction(odom: np.ndarray, truth: np.ndarray, rows) -> np.ndarray:
+    """``M`` with ``truth increments ~ odometry increments @ M`` (least squares)."""
+    pairs = [
+        (
+            se2_increments(odom[idx[k::_CORRECTION_SEGMENT]])[1:],
+            se2_increments(truth[idx[k::_CORRECTION_SEGMENT]])[1:],
+        )
+        for idx in rows
+        for k in range(_CORRECTION_SEGMENT)  # every phase: all rows count
+    ]
+    u_odom = np.vstack([p[0] for p in pairs])
+    u_true = np.vstack([p[1] for p in pairs])
+    if len(u_odom) < 3:
+        return np.eye(3)
+    return np.linalg.lstsq(u_odom, u_true, rcond=None)[0]
 
 
 def _motion_regressors(u: np.ndarray) -> np.ndarray:
@@ -700,6 +725,14 @@ class PoseFusion(BaseEstimator):
         start), which the gate alone would reject for ever. Random spikes do
         not agree and never trigger it. In rows: 10 is 1 s at 10 Hz. None:
         never.
+    odometry_correction : {"linear"} or None, default=None
+        ``"linear"``: :meth:`fit` also calibrates the odometry, a 3x3 matrix
+        ``M`` by least squares such that the true body-frame increments are
+        ``u @ M`` (wrong wheel radii or track width, a scale error, a lateral
+        drift per metre: the linear calibration of wheel odometry), and the
+        filter moves the state by the corrected increments; the odometry
+        noise is then fitted on the corrected increments. None: the
+        increments are used as they are.
 
     Attributes
     ----------
@@ -707,6 +740,9 @@ class PoseFusion(BaseEstimator):
         Measurement noise used (fitted, or ``measurement_std`` when given).
     odometry_std_ : ndarray of shape (3, 3)
         Odometry noise used (fitted, or ``odometry_std`` when given).
+    odometry_matrix_ : ndarray of shape (3, 3)
+        The increment correction ``M`` (identity unless
+        ``odometry_correction="linear"``).
     measurement_bias_ : ndarray of shape (3,)
         Median of ``measurement - truth`` per axis seen in :meth:`fit` (not
         corrected: a large value says the network is biased).
@@ -752,6 +788,7 @@ class PoseFusion(BaseEstimator):
         "gating": [StrOptions({"reject", "huber"}), None],
         "gate_probability": [Interval(Real, 0, 1, closed="neither")],
         "reset_after": [Interval(Integral, 1, None, closed="left"), None],
+        "odometry_correction": [StrOptions({"linear"}), None],
     }
 
     def __init__(
@@ -763,6 +800,7 @@ class PoseFusion(BaseEstimator):
         gating="reject",
         gate_probability=0.999,
         reset_after=10,
+        odometry_correction=None,
     ):
         self.mode = mode
         self.measurement_std = measurement_std
@@ -770,6 +808,7 @@ class PoseFusion(BaseEstimator):
         self.gating = gating
         self.gate_probability = gate_probability
         self.reset_after = reset_after
+        self.odometry_correction = odometry_correction
 
     # -- fitting ------------------------------------------------------------
     @_fit_context(prefer_skip_nested_validation=True)
@@ -816,8 +855,16 @@ class PoseFusion(BaseEstimator):
             std = _check_std(self.measurement_std, "measurement_std", (3,), True)
         self.measurement_std_ = std
 
+        # Increments within each group only (row 0 of each has none).
+        u_odom = np.vstack([se2_increments(odom[idx])[1:] for idx in rows])
+        u_true = np.vstack([se2_increments(true[idx])[1:] for idx in rows])
+        self.odometry_matrix_ = np.eye(3)
+        if self.odometry_correction == "linear":
+            self.odometry_matrix_ = _fit_correction(odom, true, rows)
         if self.odometry_std is None:
-            self.odometry_std_ = self._fit_odometry(odom, true, rows)
+            self.odometry_std_ = self._fit_odometry(
+                u_odom @ self.odometry_matrix_, u_true
+            )
         else:
             self.odometry_std_ = _check_std(
                 self.odometry_std, "odometry_std", (3, 3), False
@@ -826,10 +873,7 @@ class PoseFusion(BaseEstimator):
         return self
 
     @staticmethod
-    def _fit_odometry(odom, truth, rows) -> np.ndarray:
-        # Increments within each group only (row 0 of each has none).
-        u_odom = np.vstack([se2_increments(odom[idx])[1:] for idx in rows])
-        u_true = np.vstack([se2_increments(truth[idx])[1:] for idx in rows])
+    def _fit_odometry(u_odom, u_true) -> np.ndarray:
         err = _pose_errors(u_odom, u_true)
         terms = _motion_regressors(u_odom)
         return np.sqrt([_fit_variance(terms, err[:, j] ** 2) for j in range(3)])
@@ -930,7 +974,7 @@ class PoseFusion(BaseEstimator):
         late = []
         for g, idx in enumerate(rows):
             start, x0 = _start(meas[idx], None if init is None else init[g], g, idx)
-            u = se2_increments(odom[idx])
+            u = se2_increments(odom[idx]) @ getattr(self, "odometry_matrix_", _EYE)
             q = _process_variances(u, o_std)
             fp = _forward(u, q, meas[idx], noise, x0, start, self.mode == "smooth")
             if self.mode == "smooth":

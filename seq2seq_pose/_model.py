@@ -9,7 +9,10 @@ and fits the orientation and the position pipelines of
 
 from __future__ import annotations
 
+import re
 import time
+import warnings
+from contextlib import contextmanager
 from numbers import Integral
 
 import numpy as np
@@ -19,8 +22,16 @@ from sklearn.utils._param_validation import HasMethods, InvalidParameterError
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import wrap_angle
-from ._validation import GROUND_TRUTH_FIELDS, STAMP, check_recording, column
-from .exceptions import RecordingError
+from ._validation import (
+    GROUND_TRUTH_FIELDS,
+    STAMP,
+    check_recording,
+    column,
+    is_range_field,
+    real_values,
+    split_column,
+)
+from .exceptions import RecordingError, Seq2SeqPoseError
 
 TARGET = "target"  # topic name of the targets inside the synchronized frame
 _NOT_INPUTS = ("encoders", "ground_truth", TARGET)
@@ -41,6 +52,12 @@ class PoseModel(BaseEstimator):
     position : estimator or None, default=None
         Synchronized frame -> ``(x, y)`` in metres; None is
         :func:`~seq2seq_pose.pipelines.make_position_pipeline`.
+    pose : estimator or None, default=None
+        Beyond the thesis: one estimator for the whole pose, synchronized
+        frame -> ``(x, y, yaw)`` in metres and degrees, e.g.
+        :func:`~seq2seq_pose.pipelines.make_pose_pipeline` (one network
+        decoding x, y and yaw). When given, it replaces the two pipelines:
+        ``orientation`` and ``position`` must then be None.
     ground_truth : str, default="encoders"
         Source of the training targets: ``"encoders"`` integrates the
         ``encoders`` topic with ``kinematics`` (the thesis); any other value
@@ -58,7 +75,9 @@ class PoseModel(BaseEstimator):
     inputs_ : list of str
         The input topics.
     orientation_, position_ : estimator
-        The fitted pipelines.
+        The fitted pipelines (without ``pose``).
+    pose_ : estimator
+        The fitted ``pose`` estimator (with ``pose``).
     fit_seconds_ : dict of str to float
         Wall time of fitting each pipeline.
 
@@ -86,6 +105,7 @@ class PoseModel(BaseEstimator):
         "sync": [HasMethods(["fit", "transform"]), None],
         "orientation": [HasMethods(["fit", "predict"]), None],
         "position": [HasMethods(["fit", "predict"]), None],
+        "pose": [HasMethods(["fit", "predict"]), None],
         "ground_truth": [str],
         "kinematics": [HasMethods(["transform"]), None],
         "inputs": [list, tuple, None],
@@ -100,10 +120,12 @@ class PoseModel(BaseEstimator):
         ground_truth="encoders",
         kinematics=None,
         inputs=None,
+        pose=None,
     ):
         self.sync = sync
         self.orientation = orientation
         self.position = position
+        self.pose = pose
         self.ground_truth = ground_truth
         self.kinematics = kinematics
         self.inputs = inputs
@@ -142,6 +164,14 @@ class PoseModel(BaseEstimator):
             raise RecordingError(
                 f"topic {self.ground_truth!r}: missing pose column(s) {missing}"
             )
+        for field in GROUND_TRUTH_FIELDS:
+            what = f"topic {self.ground_truth!r}: column {field!r}"
+            bad = np.flatnonzero(~np.isfinite(real_values(frame[field], what)))
+            if bad.size:
+                raise RecordingError(
+                    f"{what} has {bad.size} NaN or inf value(s), first at row "
+                    f"{bad[0]}; training targets must be finite (drop those rows)"
+                )
         return frame[[STAMP, *GROUND_TRUTH_FIELDS]]
 
     def _inputs(self, rec) -> list[str]:
@@ -197,27 +227,68 @@ class PoseModel(BaseEstimator):
         """
         from .pipelines import make_orientation_pipeline, make_position_pipeline
 
+        for name in ("sync", "orientation", "position", "pose", "kinematics"):
+            value = getattr(self, name)
+            if isinstance(value, type):  # has the methods, cannot be cloned
+                raise InvalidParameterError(
+                    f"The {name!r} parameter of PoseModel must be an estimator "
+                    f"instance, got the class {value.__name__}; use "
+                    f"{value.__name__}()"
+                )
+        if self.pose is not None and (
+            self.orientation is not None or self.position is not None
+        ):
+            raise InvalidParameterError(
+                "PoseModel: give either pose (one estimator for x, y and yaw) or "
+                "orientation and position, not both"
+            )
         rec = check_recording(X)
         self.inputs_ = self._inputs(rec)
         frame, targets = self.synchronize(rec)
         self.sync_ = self._sync(self.inputs_).fit({t: rec[t] for t in self.inputs_})
-        orientation = self.orientation or make_orientation_pipeline()
-        position = self.position or make_position_pipeline()
         yaw_degrees = np.degrees(targets["yaw"].to_numpy())
         self.fit_seconds_ = {}
+        for name in ("orientation_", "position_", "pose_"):  # from an earlier fit
+            self.__dict__.pop(name, None)
+        if self.pose is not None:
+            start = time.perf_counter()
+            with _name_bad_inputs(frame):
+                xy = targets[["x", "y"]].to_numpy()
+                pose = np.column_stack([xy, yaw_degrees])
+                self.pose_ = clone(self.pose).fit(frame, pose)
+            self.fit_seconds_["pose"] = time.perf_counter() - start
+            return self
+        orientation = self.orientation or make_orientation_pipeline()
+        position = self.position or make_position_pipeline()
         start = time.perf_counter()
-        self.orientation_ = clone(orientation).fit(frame, yaw_degrees)
+        with _name_bad_inputs(frame):
+            self.orientation_ = clone(orientation).fit(frame, yaw_degrees)
         self.fit_seconds_["orientation"] = time.perf_counter() - start
         start = time.perf_counter()
-        self.position_ = clone(position).fit(frame, targets[["x", "y"]].to_numpy())
+        with _name_bad_inputs(frame):
+            xy = targets[["x", "y"]].to_numpy()
+            self.position_ = clone(position).fit(frame, xy)
         self.fit_seconds_["position"] = time.perf_counter() - start
         return self
+
+    @property
+    def estimators_(self) -> dict:
+        """The fitted estimators by attribute name: ``pose_``, or
+        ``orientation_`` and ``position_``."""
+        check_is_fitted(self)
+        names = ("pose_",) if hasattr(self, "pose_") else ("orientation_", "position_")
+        return {name: getattr(self, name) for name in names}
 
     def predict_frame(self, frame: pd.DataFrame) -> pd.DataFrame:
         """Poses ``stamp, x, y, yaw`` (yaw in radians) of a synchronized frame."""
         check_is_fitted(self)
-        yaw = np.radians(np.asarray(self.orientation_.predict(frame), float))
-        xy = np.asarray(self.position_.predict(frame), float)
+        with _name_bad_inputs(frame):
+            if hasattr(self, "pose_"):
+                pose = np.asarray(self.pose_.predict(frame), float).reshape(-1, 3)
+                xy, yaw = pose[:, :2], np.radians(pose[:, 2])
+            else:
+                yaw = np.radians(np.asarray(self.orientation_.predict(frame), float))
+                xy = np.asarray(self.position_.predict(frame), float)
         return pd.DataFrame(
             {
                 STAMP: frame[STAMP].to_numpy(),
@@ -241,7 +312,9 @@ class PoseModel(BaseEstimator):
             Each chunk is predicted with enough rows of history (and, for
             centred filters, of future) around it for the network windows
             and the median/slope filters: the poses equal those of
-            ``chunk_size=None`` (everything at once) to rounding.
+            ``chunk_size=None`` (everything at once) to rounding. A warning
+            that several chunks raise (e.g. the tokenizer's clipping, with
+            each chunk's counts) is shown once, with the number of repeats.
         progress : bool, default=False
             Show a tqdm progress bar over the chunks (if tqdm is installed).
 
@@ -265,16 +338,16 @@ class PoseModel(BaseEstimator):
         if chunk_size is None:
             return self.predict_frame(self.sync_.transform(topics))
         # Both pipelines read the same rows: the wider context serves both.
-        contexts = [_row_context(self.orientation_), _row_context(self.position_)]
+        contexts = [_row_context(est) for est in self.estimators_.values()]
         left, right = (max(c) for c in zip(*contexts))
         frames = _progress(
             self._synced_chunks(topics, int(chunk_size)),
             total=-(-len(topics[self.sync_.reference]) // chunk_size),
             enabled=progress,
         )
-        return pd.concat(
-            list(self._predict_stream(frames, left, right)), ignore_index=True
-        )
+        with _each_warning_once():
+            poses = list(self._predict_stream(frames, left, right))
+        return pd.concat(poses, ignore_index=True)
 
     def _synced_chunks(self, topics: dict, chunk_size: int):
         """Synchronized frames of consecutive blocks of ``chunk_size`` reference rows.
@@ -365,6 +438,70 @@ def _row_context(estimator) -> tuple[int, int]:
         inner_left, inner_right = _row_context(inner)
         left, right = left + inner_left, right + inner_right
     return left, right
+
+
+@contextmanager
+def _name_bad_inputs(frame: pd.DataFrame):
+    """Name the columns behind a pipeline's failed conversion to numbers.
+
+    scikit-learn's ``could not convert string to float: 'a'`` and ``Input X
+    contains infinity`` name no column of the synchronized frame; the input
+    columns holding text, or inf outside the laser ranges (which
+    LidarDecimator repairs), are the cause.
+    """
+    try:
+        yield
+    except ValueError as exc:
+        message = str(exc)
+        clues = ("convert", "strings", "infinity")
+        if isinstance(exc, Seq2SeqPoseError) or not any(c in message for c in clues):
+            raise
+        culprits = []
+        for name in frame.columns:
+            values = frame[name]
+            if values.dtype.kind not in "biuf":
+                numeric = pd.to_numeric(values, errors="coerce")
+                if (numeric.isna() & values.notna()).any():
+                    culprits.append(f"{name!r} (text)")
+                continue
+            laser = is_range_field(split_column(str(name))[1])
+            if not laser and np.isinf(values.to_numpy(np.float64)).any():
+                culprits.append(f"{name!r} (inf)")
+        if not culprits:
+            raise
+        raise RecordingError(
+            f"PoseModel: the synchronized input column(s) {', '.join(culprits)} "
+            f"are not finite numbers ({message.splitlines()[0]})"
+        ) from exc
+
+
+@contextmanager
+def _each_warning_once():
+    """Re-emit the warnings of the block once each, with a count of repeats.
+
+    Chunks repeat the same warning with their own counts and columns, so
+    warnings of one category whose messages agree up to the first bracket,
+    digits aside, count as one; the first is shown.
+    """
+    caught: list = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            yield
+    finally:
+        groups: dict = {}
+        for record in caught:
+            template = re.split(r"[(\[{]", re.sub(r"\d+", "#", str(record.message)))
+            groups.setdefault((record.category, template[0]), []).append(record)
+        for (category, _), records in groups.items():
+            first = records[0]
+            message = first.message
+            if len(records) > 1:
+                message = (
+                    f"{message} (PoseModel.predict: {len(records) - 1} more "
+                    "warning(s) like this one from later chunks)"
+                )
+            warnings.warn_explicit(message, category, first.filename, first.lineno)
 
 
 def _with_last(iterable):

@@ -24,6 +24,9 @@ from torch.nn import functional as F
 # ``unrolled_rnn``): far below anything an optimizer step can resolve, and well
 # above float32's subnormal range, whose arithmetic is ~100x slower on x86 CPUs.
 GRAD_FLOOR = 1e-30
+# ``unroll="auto"`` runs the encoder step by step on CPU beyond this many
+# steps: the thesis sentence (~196 tokens) needs it, a front end's ~25 do not.
+AUTO_UNROLL_STEPS = 64
 
 
 class StackedLSTM(nn.Module):
@@ -227,6 +230,13 @@ class Seq2SeqNet(nn.Module):
         an additive score ``v . tanh(W_q h_prev + W_k enc_out)`` from the
         previous decoder state before each step; the context is concatenated
         to the decoder input.
+    front_end_stride : int or None, default=None
+        A learned front end over the embedded sentence: a ``Conv1d`` with
+        kernel and stride ``front_end_stride`` turns every block of that many
+        neighbouring tokens (beams) into one encoder step, so the encoder
+        reads ``ceil(n_tokens / stride)`` steps instead of ``n_tokens`` (the
+        last block is padded with zeros).
+        None: the thesis encoder, one step per token.
 
     Examples
     --------
@@ -242,6 +252,9 @@ class Seq2SeqNet(nn.Module):
     ...                  bidirectional=True, attention="bahdanau")
     >>> net.greedy_decode(tokens, n_steps=2, start_id=2).shape
     torch.Size([3, 2])
+    >>> net = Seq2SeqNet(10, 6, embedding_dim=4, hidden_size=5, front_end_stride=4)
+    >>> net.encoder_steps(12)
+    3
     """
 
     def __init__(
@@ -255,6 +268,7 @@ class Seq2SeqNet(nn.Module):
         cell="lstm",
         bidirectional=False,
         attention=None,
+        front_end_stride=None,
     ):
         super().__init__()
         if cell not in CELLS:
@@ -263,6 +277,12 @@ class Seq2SeqNet(nn.Module):
             raise ValueError(
                 f"attention must be one of {ATTENTIONS} or None, got {attention!r}"
             )
+        if front_end_stride is not None and int(front_end_stride) < 1:
+            raise ValueError(
+                f"front_end_stride must be a positive int or None, got "
+                f"{front_end_stride!r}"
+            )
+        self.stride = None if front_end_stride is None else int(front_end_stride)
         self.unroll = unroll
         self.attention = attention
         rnn = CELLS[cell]
@@ -289,21 +309,39 @@ class Seq2SeqNet(nn.Module):
             self.attn_key = nn.Linear(enc_width, hid, bias=False)
             self.attn_query = nn.Linear(hid, hid)
             self.attn_score = nn.Linear(hid, 1, bias=False)
+        if self.stride is not None:
+            self.front_end = nn.Conv1d(emb, emb, self.stride, stride=self.stride)
+
+    def encoder_steps(self, n_tokens: int) -> int:
+        """Encoder steps for a sentence of ``n_tokens`` tokens."""
+        return n_tokens if self.stride is None else -(-n_tokens // self.stride)
 
     def _unrolled(self, tokens):
         if not (self.training and torch.is_grad_enabled()):
             return False
         if self.unroll == "auto":
-            return tokens.device.type == "cpu"
+            # Subnormal gradients need long sentences: a front end's few
+            # steps run faster through the fused kernel.
+            long = self.encoder_steps(tokens.shape[1]) > AUTO_UNROLL_STEPS
+            return tokens.device.type == "cpu" and long
         return bool(self.unroll)
+
+    def _source(self, tokens):
+        """The encoder input ``(batch, steps, embedding_dim)`` of ``tokens``."""
+        embedded = self.dropout(self.source_embedding(tokens))
+        if self.stride is None:
+            return embedded
+        pad = self.encoder_steps(tokens.shape[1]) * self.stride - tokens.shape[1]
+        blocks = F.pad(embedded.transpose(1, 2), (0, pad))  # zeros: a whole block
+        return self.front_end(blocks).transpose(1, 2)
 
     def _run_encoder(self, tokens, outputs):
         """``nn.LSTM``/``nn.GRU`` convention: batch-first outputs (or None), state."""
         if not self._unrolled(tokens):
-            out, state = self.encoder(self.dropout(self.source_embedding(tokens)))
+            out, state = self.encoder(self._source(tokens))
             return (out if outputs else None), state
-        if self.training and self.dropout.p > 0:
-            embedded = self.dropout(self.source_embedding(tokens))
+        if self.stride is not None or (self.training and self.dropout.p > 0):
+            embedded = self._source(tokens)
 
             def gates(suffix):
                 return input_gates(self.encoder, embedded, suffix)

@@ -25,17 +25,19 @@ from contextvars import ContextVar
 from numbers import Integral, Real
 
 import numpy as np
+import pandas as pd
 import torch
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import Interval, InvalidParameterError, StrOptions
 from skorch import NeuralNet
-from skorch.callbacks import ProgressBar
+from skorch.callbacks import Callback, ProgressBar
 from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
-from .exceptions import ConfigError, RecordingError
+from ._validation import group_codes
+from .exceptions import ConfigError, RecordingError, Seq2SeqPoseError
 
 OPTIMIZERS = {
     "adam": torch.optim.Adam,
@@ -107,6 +109,83 @@ def check_positive_ints(value, name: str, owner: str) -> tuple[int, ...]:
     return tuple(int(v) for v in value)
 
 
+# Names of skorch's default callbacks, which a user's may not take.
+SKORCH_CALLBACKS = ("epoch_timer", "train_loss", "valid_loss", "print_log")
+
+
+def check_callbacks(callbacks, owner: str, reserved=SKORCH_CALLBACKS) -> list:
+    """``callbacks`` as a list, each a skorch callback (instance or class) or a
+    ``(name, callback)`` pair with a name of its own (not in ``reserved``);
+    else a parameter error naming ``callbacks``."""
+    items = list(callbacks or [])
+    names: list[str] = []
+    for item in items:
+        pair = isinstance(item, tuple | list) and len(item) == 2
+        if pair and isinstance(item[0], str):
+            if item[0] in names or item[0] in reserved:
+                raise InvalidParameterError(
+                    f"The 'callbacks' parameter of {owner} names two callbacks "
+                    f"{item[0]!r} (or one like a callback of the net's own: "
+                    f"{list(reserved)}); give each a unique name"
+                )
+            names.append(item[0])
+            item = item[1]
+        is_class = isinstance(item, type) and issubclass(item, Callback)
+        if not (is_class or isinstance(item, Callback)):
+            raise InvalidParameterError(
+                f"The 'callbacks' parameter of {owner} must hold skorch callbacks "
+                "(instances, classes or (name, callback) pairs), e.g. "
+                f"[skorch.callbacks.EarlyStopping()]. Got {item!r} in {callbacks!r}."
+            )
+    return items
+
+
+def first_non_numeric(values) -> tuple | None:
+    """``(column, row, value)`` of the first entry of a 1D or 2D array-like
+    that is no number (text such as ``"far"``; numeric text passes), or None."""
+    frame = pd.DataFrame(values) if np.ndim(values) <= 2 else None
+    if frame is None:
+        return None
+    for column in frame.columns:
+        entries = frame[column]
+        if entries.dtype.kind in "biufc":
+            continue
+        numeric = pd.to_numeric(entries, errors="coerce")
+        bad = np.flatnonzero(numeric.isna().to_numpy() & entries.notna().to_numpy())
+        if bad.size:
+            return column, int(bad[0]), entries.iloc[bad[0]]
+    return None
+
+
+@contextmanager
+def name_non_numeric(owner: str, **arrays) -> Iterator[None]:
+    """Turn a failed conversion to numbers (scikit-learn's ``could not convert
+    string to float: 'a'``) into a :class:`RecordingError` naming the
+    argument and column."""
+    try:
+        yield
+    except ValueError as exc:
+        if isinstance(exc, Seq2SeqPoseError) or not (
+            "convert" in str(exc) or "strings" in str(exc)
+        ):
+            raise
+        for argument, values in arrays.items():
+            found = first_non_numeric(values)
+            if found is not None:
+                column, row, value = found
+                raise RecordingError(
+                    f"{owner}: {argument} holds non-numeric values, first "
+                    f"{value!r} in column {column!r}, row {row}"
+                ) from exc
+            dtype = getattr(values, "dtype", None)
+            if dtype is not None and dtype.kind in "US":  # numbers as text
+                raise RecordingError(
+                    f"{owner}: {argument} holds numbers as text (dtype {dtype}) "
+                    f"from column 0 on; convert it, e.g. {argument}.astype(float)"
+                ) from exc
+        raise
+
+
 def check_finite(X: np.ndarray, feature_names, owner: str) -> None:
     """Raise a :class:`RecordingError` naming the first column with NaN or inf."""
     bad = ~np.isfinite(X)
@@ -126,16 +205,9 @@ def check_finite(X: np.ndarray, feature_names, owner: str) -> None:
 
 
 def check_groups(groups, n_rows: int, owner: str) -> np.ndarray | None:
-    """``groups`` as a 1D array of ``n_rows`` labels (or None)."""
-    if groups is None:
-        return None
-    groups = np.asarray(groups)
-    if groups.ndim != 1 or groups.shape[0] != n_rows:
-        raise RecordingError(
-            f"{owner}: groups must be one label per row of X, shape ({n_rows},); "
-            f"got shape {groups.shape}"
-        )
-    return groups
+    """``groups`` as integer codes of ``n_rows`` labels (or None): see
+    :func:`~seq2seq_pose._validation.group_codes`."""
+    return group_codes(groups, n_rows, owner)
 
 
 def window_index(
@@ -343,10 +415,25 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         """The skorch net for this fit, not yet initialized."""
         net_params = self._check_net_params(module_kwargs)
         device = resolve_device(self.device, type(self).__name__)
-        callbacks = copy.deepcopy(list(self.callbacks or []))
+        owner = type(self).__name__
+        for name in ("max_epochs", "batch_size"):
+            # Interval(Integral, ...) lets bools through (bool is an int).
+            if isinstance(getattr(self, name), bool):
+                raise InvalidParameterError(
+                    f"The {name!r} parameter of {owner} must be an int >= 1, "
+                    f"not a bool. Got {getattr(self, name)!r} instead."
+                )
+        reserved = (*SKORCH_CALLBACKS, *(["progress_bar"] if self.verbose else []))
+        callbacks = copy.deepcopy(check_callbacks(self.callbacks, owner, reserved))
         if self.verbose:
             callbacks.append(("progress_bar", ProgressBar()))
         optimizer = OPTIMIZERS.get(self.optimizer, self.optimizer)
+        if not issubclass(optimizer, torch.optim.Optimizer):
+            raise InvalidParameterError(
+                f"The 'optimizer' parameter of {owner} must be one of "
+                f"{sorted(OPTIMIZERS)} or a torch.optim.Optimizer subclass. "
+                f"Got {self.optimizer!r} instead."
+            )
         kwargs = {
             "module": module,
             "criterion": criterion,
@@ -392,24 +479,90 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         with self._blame_net_params():
             net = self._make_net(module, module_kwargs, criterion, len(dataset), seed)
         with seeded_torch(seed, torch.device(net.device)):
-            with self._blame_net_params():
+            with self._blame_net_params(), self._blame_size(module_kwargs):
                 net.initialize()
-            net.partial_fit(dataset, None)
+            # net_params can reach the data loaders, criterion and module,
+            # which only fail once training starts.
+            with self._blame_net_params(RuntimeError), self._blame_training():
+                net.partial_fit(dataset, None)
+        self._check_trained(net)
         self.net_ = net
         self.history_ = net.history
 
     @contextmanager
-    def _blame_net_params(self) -> Iterator[None]:
+    def _blame_net_params(self, *more: type[Exception]) -> Iterator[None]:
         """Name ``net_params`` in skorch's complaints about building the net."""
         try:
             yield
-        except (TypeError, ValueError) as exc:
-            if not self.net_params or isinstance(exc, InvalidParameterError):
+        except (TypeError, ValueError, *more) as exc:
+            ours = isinstance(exc, InvalidParameterError | Seq2SeqPoseError)
+            if not self.net_params or ours:
                 raise
             raise InvalidParameterError(
-                f"{type(self).__name__}: skorch could not build the network with "
-                f"net_params={self.net_params!r}: {exc}"
+                f"{type(self).__name__}: skorch could not build or train the "
+                f"network with net_params={self.net_params!r}: {exc}"
             ) from exc
+
+    @contextmanager
+    def _blame_size(self, module_kwargs: dict) -> Iterator[None]:
+        """A :class:`ConfigError` naming the sizes of a network too large to
+        allocate (torch raises a RuntimeError, or a TypeError for sizes
+        beyond int64)."""
+        try:
+            yield
+        except (RuntimeError, MemoryError, OverflowError, TypeError) as exc:
+            message = str(exc)
+            if isinstance(exc, TypeError) and "Overflow" not in message:
+                raise
+            if isinstance(exc, RuntimeError) and "allocate" not in message:
+                raise
+            sizes = ", ".join(
+                f"{k}={v!r}"
+                for k, v in module_kwargs.items()
+                if not isinstance(v, bool | str | None)
+            )
+            raise ConfigError(
+                f"{type(self).__name__}: the network is too large to build with "
+                f"{sizes}: {message.splitlines()[0][:200]}"
+            ) from exc
+
+    @contextmanager
+    def _blame_training(self) -> Iterator[None]:
+        """Name the parameters behind two failures inside skorch's loop: an
+        optimizer step beyond float32 (a huge ``lr``), and a callback reading
+        what the history lacks (``valid_loss`` without a validation set)."""
+        try:
+            yield
+        except RuntimeError as exc:
+            if "overflow" not in str(exc):
+                raise
+            also = f", net_params={self.net_params!r}" if self.net_params else ""
+            raise ConfigError(
+                f"{type(self).__name__}: the optimizer's step overflows float32 "
+                f"with lr={self.lr!r}{also} ({exc}); lower lr"
+            ) from exc
+        except KeyError as exc:
+            if "not found in history" not in str(exc):
+                raise
+            raise ConfigError(
+                f"{type(self).__name__}: a callback of callbacks={self.callbacks!r} "
+                f"reads the training history: {exc.args[0]} Entries valid_* need "
+                f"a validation set (validation_fraction={self.validation_fraction!r}"
+                "; set e.g. validation_fraction=0.2)"
+            ) from exc
+
+    def _check_trained(self, net: NeuralNet) -> None:
+        """Refuse a network whose weights training made NaN or inf: it would
+        predict NaN (or, after an argmax, garbage) for every row."""
+        for name, weight in net.module_.named_parameters():
+            if not torch.isfinite(weight).all():
+                losses = [row.get("train_loss") for row in net.history]
+                raise ConfigError(
+                    f"{type(self).__name__}: training diverged: weight {name!r} "
+                    f"holds NaN or inf after {len(net.history)} epoch(s) "
+                    f"(train_loss per epoch: {losses}); lower lr (lr={self.lr!r}) "
+                    "or scale the inputs and targets"
+                )
 
     def _to_device(self, tensor: torch.Tensor) -> torch.Tensor:
         return tensor.to(self.net_.device)
@@ -433,7 +586,16 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
                 ]
         finally:
             module.train(was_training)
-        return np.concatenate(chunks)
+        out = np.concatenate(chunks)
+        if out.dtype.kind == "f" and not np.isfinite(out).all():
+            # Finite weights can still overflow float32 (e.g. after a huge lr).
+            raise ConfigError(
+                f"{type(self).__name__}: the network's outputs overflow to NaN or "
+                f"inf for {int((~np.isfinite(out)).any(axis=-1).sum())} row(s): its "
+                f"weights are too large (trained with lr={self.lr!r}?); refit with "
+                "a lower lr"
+            )
+        return out
 
     # -- persistence without pickle (see seq2seq_pose.persistence) --
     def __getstate__(self):

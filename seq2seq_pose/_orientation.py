@@ -8,7 +8,7 @@ from numbers import Integral
 import numpy as np
 import torch
 from sklearn.base import _fit_context
-from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils._param_validation import Interval, InvalidParameterError, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._modules import StackedLSTM
@@ -19,6 +19,7 @@ from ._net import (
     check_finite,
     check_groups,
     check_positive_ints,
+    name_non_numeric,
     window_index,
 )
 
@@ -179,9 +180,16 @@ default="adam"
         """
         name = type(self).__name__
         hidden_sizes = check_positive_ints(self.hidden_sizes, "hidden_sizes", name)
-        X, y = validate_data(
-            self, X, y, dtype=np.float32, ensure_all_finite=False, y_numeric=True
-        )
+        if isinstance(self.window, bool):  # an Integral to the constraints
+            raise InvalidParameterError(
+                f"The 'window' parameter of {name} must be an int >= 1, not a "
+                f"bool. Got {self.window!r} instead."
+            )
+        with name_non_numeric(name, X=X, y=y):
+            X, y = validate_data(
+                self, X, y, dtype=np.float32, ensure_all_finite=False, y_numeric=True
+            )
+            y = np.asarray(y, dtype=np.float64)
         self._check_X(X)
         if X.shape[0] < self.window:
             raise ValueError(
@@ -189,7 +197,17 @@ default="adam"
                 f"steps) to build one full window; got n_samples = {X.shape[0]}"
             )
         groups = check_groups(groups, X.shape[0], name)
-        targets = self._encode_target(np.asarray(y, dtype=np.float64))
+        targets = self._encode_target(y)
+        limit = np.finfo(np.float32).max
+        scaling = (y, targets, [self.y_mean_, self.y_scale_])
+        if not all((np.abs(v) <= limit).all() for v in scaling):
+            # Finite in float64, yet beyond float32 (the network's dtype) or
+            # so large that the standardization overflows: NaN predictions.
+            raise ValueError(
+                f"{name}: y (yaw in degrees) holds values too large to train on "
+                f"(largest |y| = {np.abs(y).max():.3g}; target={self.target!r}, "
+                f"scale_target={self.scale_target!r})"
+            )
         if self.target == "sincos" and hidden_sizes[-1] < 2:
             warnings.warn(
                 f"{name}(target='sincos', hidden_sizes={hidden_sizes}): from a "
@@ -226,9 +244,10 @@ default="adam"
         y_pred : ndarray of float64 of shape (n_samples,)
         """
         check_is_fitted(self)
-        X = validate_data(
-            self, X, reset=False, dtype=np.float32, ensure_all_finite=False
-        )
+        with name_non_numeric(type(self).__name__, X=X):
+            X = validate_data(
+                self, X, reset=False, dtype=np.float32, ensure_all_finite=False
+            )
         self._check_X(X)
         groups = check_groups(groups, X.shape[0], type(self).__name__)
         rows = as_tensor(X, torch.float32)

@@ -12,9 +12,17 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._modules import ATTENTIONS, CELLS, Seq2SeqNet, SequenceCrossEntropy
-from ._net import NeuralRegressor, RowDataset, as_tensor, check_finite
+from ._net import (
+    NeuralRegressor,
+    RowDataset,
+    as_tensor,
+    check_finite,
+    name_non_numeric,
+)
 from ._tokenizer import END_ID, N_SPECIAL, START_ID, UNK_ID, CmTokenizer
 from .exceptions import DataWarning, RecordingError
+
+MAX_TOKEN_ID = 2**31
 
 
 class Seq2SeqPositionTranslator(NeuralRegressor):
@@ -70,13 +78,17 @@ default="adam"
     callbacks : list of skorch callbacks or None, default=None
         Extra skorch callbacks (e.g. ``EarlyStopping``, ``Checkpoint``), copied
         in each ``fit``; ``EarlyStopping`` needs ``validation_fraction``.
-    target_scale : float, default=100
+    target_scale : float or array-like of float of shape (n_outputs,), default=100
         Target words are ``round(y * target_scale)``: centimetres for metres.
-    target_clip : int or None, default=999
+        One scale per target column decodes mixed units in one network, e.g.
+        ``(100, 100, 1)`` for x, y in centimetres and yaw in whole degrees
+        (the joint pose model, :func:`~seq2seq_pose.pipelines.make_pose_pipeline`).
+    target_clip : int, array-like of int of shape (n_outputs,) or None, default=999
         Largest absolute target word: ±9.99 m with the defaults (the thesis).
         Clipped training targets are counted in a
         :class:`~seq2seq_pose.DataWarning`; a 30 m building needs
-        ``target_clip=3000``. None: no clipping.
+        ``target_clip=3000``. None: no clipping (the vocabulary is the
+        training words, so every decoded word is still a real value).
     validation_fraction : float in (0, 1) or None, default=None
         Hold out the *last* fraction of the rows (contiguous: neighbouring
         time steps are nearly identical sentences) as skorch's validation
@@ -100,6 +112,12 @@ default="adam"
         ``tanh(W [context, output])`` feeds the dense layer. ``"bahdanau"``:
         an additive score from the previous decoder state before each step;
         the context is concatenated to the decoder input.
+    front_end_stride : int or None, default=None
+        A learned front end: a strided ``Conv1d`` over the embedded sentence
+        turns each block of ``front_end_stride`` neighbouring tokens into one
+        encoder step (196 thesis tokens -> 25 steps at 8), which cuts the
+        encoder's sequential work, and so training and decoding time, by
+        about that factor. None: the thesis encoder, one step per token.
 
     Attributes
     ----------
@@ -115,7 +133,7 @@ default="adam"
         Input vocabulary size: the largest input id seen in ``fit`` + 1 (at
         least 4). Larger ids at ``predict`` are read as ``UNK_ID``.
     n_outputs_ : int
-        Target columns (tokens decoded per row): 2 for x, y.
+        Target columns (tokens decoded per row): 2 for x, y; 3 for x, y, yaw.
     n_features_in_ : int
         Tokens per input sentence.
     feature_names_in_ : ndarray of str
@@ -123,9 +141,9 @@ default="adam"
 
     Notes
     -----
-    ``X`` must hold non-negative integer ids (an integer array, or floats
-    with integral values); anything else is refused with an error naming
-    the column, as are NaN and inf. At the x and y decoding steps the
+    ``X`` must hold non-negative integer ids below ``2**31`` (an integer
+    array, or floats with integral values); anything else is refused with an
+    error naming the column, as are NaN, inf and text. At the x and y decoding steps the
     reserved tokens (``<PAD>``, ``<UNK>``, ``START_``, ``_END``) are excluded
     from the argmax, so every prediction is a real position; decoding is
     batched over rows (a loop over the 2 decoder steps only), in chunks of
@@ -155,11 +173,12 @@ default="adam"
         **NeuralRegressor._parameter_constraints,
         "embedding_dim": [Interval(Integral, 1, None, closed="left")],
         "hidden_size": [Interval(Integral, 1, None, closed="left")],
-        "target_scale": [Interval(Real, 0, None, closed="neither")],
-        "target_clip": [Interval(Integral, 1, None, closed="left"), None],
+        "target_scale": [Interval(Real, 0, None, closed="neither"), "array-like"],
+        "target_clip": [Interval(Integral, 1, None, closed="left"), "array-like", None],
         "cell": [StrOptions(set(CELLS))],
         "bidirectional": ["boolean"],
         "attention": [StrOptions(set(ATTENTIONS)), None],
+        "front_end_stride": [Interval(Integral, 1, None, closed="left"), None],
     }
     _predict_chunk = 256  # measured best on CPU (4300 rows/s vs 3800 at 1024)
 
@@ -182,6 +201,7 @@ default="adam"
         cell="lstm",
         bidirectional=False,
         attention=None,
+        front_end_stride=None,
     ):
         self.embedding_dim = embedding_dim
         self.hidden_size = hidden_size
@@ -200,6 +220,7 @@ default="adam"
         self.cell = cell
         self.bidirectional = bidirectional
         self.attention = attention
+        self.front_end_stride = front_end_stride
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y):
@@ -222,15 +243,16 @@ default="adam"
                 f"{type(self).__name__}: y must be positions of shape (n_samples, "
                 f"n_outputs) or (n_samples,), got shape {y_shape}"
             )
-        X, y = validate_data(
-            self,
-            X,
-            y,
-            dtype="numeric",
-            ensure_all_finite=False,
-            multi_output=True,
-            y_numeric=True,
-        )
+        with name_non_numeric(type(self).__name__, X=X, y=y):
+            X, y = validate_data(
+                self,
+                X,
+                y,
+                dtype="numeric",
+                ensure_all_finite=False,
+                multi_output=True,
+                y_numeric=True,
+            )
         tokens = self._check_tokens(X)
         self.n_input_words_ = max(int(tokens.max()) + 1, N_SPECIAL)
         y2d = np.asarray(y, dtype=np.float64).reshape(len(y), -1)
@@ -255,6 +277,7 @@ default="adam"
             "cell": self.cell,
             "bidirectional": bool(self.bidirectional),
             "attention": self.attention,
+            "front_end_stride": self.front_end_stride,
         }
         self._fit_net(dataset, Seq2SeqNet, module_kwargs, SequenceCrossEntropy)
         return self
@@ -274,9 +297,10 @@ default="adam"
             (``(n_samples,)`` if ``y`` was 1D in ``fit``.)
         """
         check_is_fitted(self)
-        X = validate_data(
-            self, X, reset=False, dtype="numeric", ensure_all_finite=False
-        )
+        with name_non_numeric(type(self).__name__, X=X):
+            X = validate_data(
+                self, X, reset=False, dtype="numeric", ensure_all_finite=False
+            )
         tokens = as_tensor(self._check_tokens(X), torch.long)
         # A new tensor: never write into the caller's array.
         tokens = tokens.masked_fill(tokens >= self.n_input_words_, UNK_ID)
@@ -307,22 +331,52 @@ default="adam"
             check_finite(X, names, name)
             _refuse(X != np.rint(X), "Non-integer", X, names, name)
         _refuse(X < 0, "Negative", X, names, name)
+        # Beyond any vocabulary (an embedding row each), and float ids beyond
+        # int64 would wrap to negative ids in the cast below.
+        _refuse(X >= MAX_TOKEN_ID, "Too large (>= 2**31)", X, names, name)
         return np.ascontiguousarray(X, dtype=np.int64)
+
+    def _per_column(self, name: str, n_outputs: int):
+        """``target_scale`` / ``target_clip`` as the target tokenizer takes it:
+        a scalar, or a dict naming the columns ``x0, x1, ...``."""
+        value = getattr(self, name)
+        if value is None or np.ndim(value) == 0:
+            return value
+        values = np.asarray(value).ravel()
+        if len(values) != n_outputs:
+            raise ValueError(
+                f"{type(self).__name__}: {name} has {len(values)} value(s) but y "
+                f"has {n_outputs} column(s); give one per target column or a scalar"
+            )
+        kind = Real if name == "target_scale" else Integral
+        for v in values:
+            bad = not isinstance(v.item(), kind) or isinstance(v.item(), bool)
+            if bad or not np.isfinite(v) or v <= 0 or (kind is Integral and v < 1):
+                raise ValueError(
+                    f"{type(self).__name__}: {name} must hold positive "
+                    f"{'numbers' if kind is Real else 'ints'}, got {value!r}"
+                )
+        return {f"x{i}": v.item() for i, v in enumerate(values)}
 
     def _fit_target_tokenizer(self, y: np.ndarray) -> np.ndarray:
         """Fit ``target_tokenizer_`` on ``y`` and return the target ids."""
-        tokenizer = CmTokenizer(scale=self.target_scale, clip=self.target_clip)
+        n_outputs = y.shape[1]
+        tokenizer = CmTokenizer(
+            scale=self._per_column("target_scale", n_outputs),
+            clip=self._per_column("target_clip", n_outputs),
+        )
         with warnings.catch_warnings():
             # Reported below in the estimator's own terms.
             warnings.simplefilter("ignore", DataWarning)
             ids = tokenizer.fit_transform(y)
         n_clipped = int(tokenizer.n_clipped_.sum())
         if n_clipped:
-            limit = self.target_clip / self.target_scale
+            limit = np.asarray(self.target_clip) / np.asarray(self.target_scale)
             warnings.warn(
                 f"{type(self).__name__}: {n_clipped} of {y.size} target value(s) "
-                f"lie beyond ±{limit:g} (target_clip={self.target_clip} / "
-                f"target_scale={self.target_scale:g}) and were clipped, by column "
+                f"lie beyond ±{np.round(limit, 6).tolist()} (target_clip="
+                f"{self.target_clip} / target_scale={self.target_scale}) and were "
+                "clipped, by column "
                 f"{tokenizer.n_clipped_.tolist()}; raise target_clip (e.g. 3000 "
                 "for ±30 m)",
                 DataWarning,

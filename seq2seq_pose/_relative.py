@@ -15,6 +15,7 @@ from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import quat_to_yaw, wrap_angle
+from ._filters import _periods
 from ._validation import QUAT_FIELDS, split_column
 from .exceptions import RecordingError
 
@@ -38,8 +39,11 @@ class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
         Columns of ``X`` subtracted from the targets, one per target column.
         ``"{topic}.yaw"`` is computed from ``{topic}.qx ... qw`` when the frame
         has the quaternion instead (in degrees when ``angular="degrees"``).
-    angular : {"degrees", "radians"} or None, default=None
-        Targets are angles: residuals and predictions are wrapped.
+    angular : {"degrees", "radians"}, None or list of those, default=None
+        Targets are angles: residuals and predictions are wrapped. A list
+        gives one entry per target column, e.g. ``[None, None, "degrees"]``
+        for the joint pose ``x, y, yaw``
+        (:func:`~seq2seq_pose.pipelines.make_pose_pipeline`).
 
     Attributes
     ----------
@@ -61,7 +65,7 @@ class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
     _parameter_constraints = {
         "estimator": [HasMethods(["fit", "predict"])],
         "base": [tuple, list],
-        "angular": [StrOptions({"degrees", "radians"}), None],
+        "angular": [StrOptions({"degrees", "radians"}), None, list, tuple],
     }
 
     def __init__(self, estimator, *, base=("odom.x", "odom.y"), angular=None):
@@ -87,13 +91,17 @@ class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
                     f"OdometryRelative: no column {name!r} in X (base={self.base})"
                 )
             yaw = quat_to_yaw(*(X[q].to_numpy(np.float64) for q in quat))
-            columns.append(np.degrees(yaw) if self.angular == "degrees" else yaw)
+            degrees = _periods(self.angular, len(self.base))[len(columns)] == 360
+            columns.append(np.degrees(yaw) if degrees else yaw)
         return np.column_stack(columns)
 
     def _wrap(self, values: np.ndarray) -> np.ndarray:
-        if self.angular is None:
-            return values
-        return wrap_angle(values, degrees=self.angular == "degrees")
+        periods = _periods(self.angular, values.shape[1])
+        out = values.copy()
+        for i, period in enumerate(periods):
+            if np.isfinite(period):
+                out[:, i] = wrap_angle(values[:, i], degrees=period == 360)
+        return out
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y, **fit_params):

@@ -34,6 +34,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._angles import wrap_angle
 from ._filters import MedianSlopeFilter
+from ._relative import OdometryRelative
 from ._validation import LASER_ATTRS
 from .exceptions import ConfigError, DataWarning, RecordingError
 
@@ -62,6 +63,11 @@ class _Branch:
 
     def __init__(self, name: str, estimator, history: int | None):
         self.name = name
+        # An OdometryRelative pipeline: its pipeline streams the correction,
+        # the odometry of the same row is added back.
+        self.relative = estimator if isinstance(estimator, OdometryRelative) else None
+        if self.relative is not None:
+            estimator = estimator.estimator_
         self.pre, final = _split(estimator)
         self.filter = final if isinstance(final, MedianSlopeFilter) else None
         self.net = final.estimator_ if self.filter is not None else final
@@ -84,11 +90,13 @@ class _Branch:
         self.features.append(features)
         if self.window > 1 and len(self.features) > 1:
             features = pd.concat(self.features, ignore_index=True)
-        raw = np.asarray(self.net.predict(features), dtype=np.float64)[-1]
-        if self.filter is None:
-            return raw
-        self.raw.append(raw)
-        return np.asarray(self.filter.filter(np.stack(self.raw)))[-1]
+        out = np.asarray(self.net.predict(features), dtype=np.float64)[-1]
+        if self.filter is not None:
+            self.raw.append(out)
+            out = np.asarray(self.filter.filter(np.stack(self.raw)))[-1]
+        if self.relative is not None:
+            out = self.relative._add_base(out, self.relative._base(row))
+        return out
 
     def reset(self) -> None:
         self.features.clear()
@@ -114,8 +122,10 @@ class StreamingPoseEstimator:
         :class:`~seq2seq_pose.MedianSlopeFilter` in its pipelines at
         ``causal=True`` (a centred filter needs later rows), as the final step
         of its pipeline; the steps before it must be row-wise (those of
-        :mod:`seq2seq_pose.pipelines` are). Anything else is a
-        :class:`~seq2seq_pose.ConfigError`.
+        :mod:`seq2seq_pose.pipelines` are). A pipeline may be wrapped in
+        :class:`~seq2seq_pose.OdometryRelative` (the row's odometry is added
+        back), and a model with one ``pose`` estimator streams as one
+        pipeline. Anything else is a :class:`~seq2seq_pose.ConfigError`.
     history : int or None, default=None
         Length in synchronized rows of the ring buffers; None is the least
         that keeps the output equal to the offline one (``history_min_``,
@@ -180,7 +190,8 @@ class StreamingPoseEstimator:
     # -- configuration --------------------------------------------------------
     def _setup(self) -> None:
         model = self.model
-        check_is_fitted(model, ["sync_", "orientation_", "position_"])
+        check_is_fitted(model, ["sync_"])
+        estimators = model.estimators_
         sync = model.sync_
         if sync.method != "previous":
             raise ConfigError(
@@ -189,16 +200,15 @@ class StreamingPoseEstimator:
                 f"method={sync.method!r}, which needs messages after the "
                 "reference stamp. Refit with sync=SyncTopics(method='previous')"
             )
-        for name in ("orientation_", "position_"):
-            self._check_filters(name, getattr(model, name))
+        for name, estimator in estimators.items():
+            self._check_filters(name, estimator)
         history = self.history
         if history is not None and (
             isinstance(history, bool) or not isinstance(history, Integral)
         ):
             raise ConfigError(f"history must be an int or None, got {history!r}")
         self._branches = [
-            _Branch(name, getattr(model, name), history)
-            for name in ("orientation_", "position_")
+            _Branch(name, estimator, history) for name, estimator in estimators.items()
         ]
         self.history_min_ = max(b.required for b in self._branches)
         if history is not None and history < self.history_min_:
@@ -217,6 +227,8 @@ class StreamingPoseEstimator:
 
     @staticmethod
     def _check_filters(name: str, estimator) -> None:
+        if isinstance(estimator, OdometryRelative):
+            estimator = estimator.estimator_
         _, final = _split(estimator)
         for found in _filters_in(estimator):
             if not found.causal:
@@ -365,12 +377,15 @@ class StreamingPoseEstimator:
         row = self._row(stamp)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", DataWarning)
-            yaw_degrees, xy = (branch.step(row) for branch in self._branches)
+            outputs = [np.reshape(branch.step(row), -1) for branch in self._branches]
         self._report(caught)
         self.n_poses_ += 1
-        yaw = float(wrap_angle(np.radians(np.reshape(yaw_degrees, -1)[0])))
-        xy = np.reshape(xy, -1)
-        return (stamp, float(xy[0]), float(xy[1]), yaw)
+        if len(outputs) == 1:  # one pose estimator: x, y, yaw (degrees)
+            x, y, yaw_degrees = outputs[0]
+        else:  # the thesis's two pipelines: yaw (degrees), then x, y
+            (yaw_degrees,), (x, y) = outputs
+        yaw = float(wrap_angle(np.radians(yaw_degrees)))
+        return (stamp, float(x), float(y), yaw)
 
     def _report(self, caught) -> None:
         """Count the DataWarnings of the pipelines (one row each, so one per

@@ -128,6 +128,38 @@ def real_values(values: pd.Series, what: str, unit: str = "") -> np.ndarray:
     return numeric.to_numpy(np.float64, na_value=np.nan)
 
 
+def group_codes(groups, n_rows: int, owner: str = "") -> np.ndarray | None:
+    """Integer codes ``0 .. k-1`` of one group label per row (or None).
+
+    Labels may be of any hashable type, mixed ones too; a missing label (NaN,
+    None) is an error, since such a row belongs to no recording. Errors are
+    :class:`RecordingError` s naming ``groups`` (and ``owner``, if given).
+    """
+    if groups is None:
+        return None
+    prefix = f"{owner}: " if owner else ""
+    # A list as objects: [0, "a"] stays two labels, not the strings "0", "a".
+    labels = np.asarray(groups, dtype=object if isinstance(groups, list) else None)
+    if labels.shape != (n_rows,):
+        raise RecordingError(
+            f"{prefix}groups must have shape ({n_rows},), one label per row, "
+            f"got {labels.shape}"
+        )
+    try:
+        codes, _ = pd.factorize(labels, use_na_sentinel=True)
+    except TypeError as exc:  # unhashable labels
+        raise RecordingError(
+            f"{prefix}groups must hold hashable labels ({exc})"
+        ) from None
+    missing = np.flatnonzero(codes < 0)
+    if missing.size:
+        raise RecordingError(
+            f"{prefix}groups has {missing.size} missing label(s) (NaN or None), at "
+            f"rows {missing[:5].tolist()}; give every row the group of its recording"
+        )
+    return codes
+
+
 def check_topic_frame(frame, topic: str) -> pd.DataFrame:
     """Check one topic frame and return it with clean, strictly increasing stamps.
 

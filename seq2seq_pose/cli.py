@@ -46,10 +46,17 @@ def _build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="seq2seq-pose-demo", help="report folder")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--quiet", action="store_true", help="no progress bars")
-    demo.add_argument(
+    variant = demo.add_mutually_exclusive_group()
+    variant.add_argument(
         "--relative",
         action="store_true",
         help="beyond the thesis: learn the correction to the wheel odometry",
+    )
+    variant.add_argument(
+        "--joint",
+        action="store_true",
+        help="beyond the thesis: one network for x, y and yaw (learned front end, "
+        "relative to the odometry)",
     )
 
     fit = sub.add_parser("fit", help="fit the pose model on a recording")
@@ -99,6 +106,7 @@ def _demo(args) -> int:
         seed=args.seed,
         verbose=0 if args.quiet else 1,
         relative=args.relative,
+        joint=args.joint,
     )
     print(format_table(result.table))
     print(

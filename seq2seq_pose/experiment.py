@@ -104,15 +104,23 @@ def _epochs(fast: bool) -> tuple[dict, dict]:
 
 
 def make_demo_model(
-    dataset: str = "sim", fast: bool = False, relative: bool = False
+    dataset: str = "sim",
+    fast: bool = False,
+    relative: bool = False,
+    joint: bool = False,
 ) -> PoseModel:
     """The :class:`PoseModel` of the demo on ``dataset``.
 
     Thesis defaults; with ``relative`` both networks learn the correction to
     the wheel odometry (:class:`~seq2seq_pose.OdometryRelative`) instead of the
-    absolute pose, which removes the ±9.99 m limit.
+    absolute pose, which removes the ±9.99 m limit. With ``joint`` one network
+    (:func:`~seq2seq_pose.pipelines.make_pose_pipeline`, a learned front end
+    of 8 tokens per encoder step) decodes the correction of x, y and yaw to
+    the odometry pose, with unclipped target words: the fastest to train.
     """
     model = _thesis_model(dataset, fast)
+    if joint:
+        return model.set_params(orientation=None, position=None, pose=_joint(model))
     if relative:
         model.set_params(
             orientation=OdometryRelative(
@@ -121,6 +129,23 @@ def make_demo_model(
             position=OdometryRelative(model.position),
         )
     return model
+
+
+def _joint(thesis: PoseModel) -> OdometryRelative:
+    """The joint pose network on the thesis position pipeline's beams and
+    features, relative to the odometry pose."""
+    from .pipelines import make_pose_pipeline
+
+    params = thesis.position.get_params()
+    keep = ("decimate__steps", "select__features")  # 20 epochs: cheap here
+    pipe = make_pose_pipeline(
+        **{key: params[key] for key in keep},
+        model__estimator__front_end_stride=8,
+        model__estimator__target_clip=None,
+    )
+    return OdometryRelative(
+        pipe, base=("odom.x", "odom.y", "odom.yaw"), angular=[None, None, "degrees"]
+    )
 
 
 def _thesis_model(dataset: str, fast: bool) -> PoseModel:
@@ -187,6 +212,7 @@ def run_experiment(
     model: PoseModel | None = None,
     durations: tuple[float, float] | None = None,
     relative: bool = False,
+    joint: bool = False,
 ):
     """Fit on the training run, predict the test run, score every stage.
 
@@ -213,6 +239,10 @@ def run_experiment(
     relative : bool, default=False
         Beyond the thesis: the networks learn the correction to the wheel
         odometry (see :func:`make_demo_model`).
+    joint : bool, default=False
+        Beyond the thesis: one network for x, y and yaw behind a learned
+        front end, learning the correction to the odometry (see
+        :func:`make_demo_model`).
 
     Returns
     -------
@@ -231,8 +261,10 @@ def run_experiment(
     else:
         train, test, room = _intel_data()
     timings["data"] = time.perf_counter() - start
-    model = make_demo_model(dataset, fast, relative) if model is None else model
-    for name in ("orientation", "position"):
+    if model is None:
+        model = make_demo_model(dataset, fast, relative, joint)
+    names = ("pose",) if model.pose is not None else ("orientation", "position")
+    for name in names:
         # the network sits one level deeper inside an OdometryRelative
         wrapped = isinstance(getattr(model, name), OdometryRelative)
         prefix = f"{name}__{'estimator__' if wrapped else ''}model__estimator__"
@@ -241,8 +273,13 @@ def run_experiment(
     model.fit(train)
     timings.update({f"fit {k}": v for k, v in model.fit_seconds_.items()})
     start = time.perf_counter()
-    yaw_stages = pipeline_stages(model.orientation_, X_test)
-    xy_stages = pipeline_stages(model.position_, X_test)
+    if model.pose is not None:
+        stages = pipeline_stages(model.pose_, X_test)
+        yaw_stages = {k: v[:, 2] for k, v in stages.items()}
+        xy_stages = {k: v[:, :2] for k, v in stages.items()}
+    else:
+        yaw_stages = pipeline_stages(model.orientation_, X_test)
+        xy_stages = pipeline_stages(model.position_, X_test)
     timings["predict"] = time.perf_counter() - start
     truths = {"target": truth}
     if dataset == "sim" and model.ground_truth != "ground_truth":

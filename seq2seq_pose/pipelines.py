@@ -16,6 +16,9 @@ position       [decimate] LidarDecimator -> [yaw] QuatToYaw ->
                [select] SelectColumns -> [tokenize] CmTokenizer ->
                [model] MedianSlopeFilter(Seq2SeqPositionTranslator,
                median_window=25, slope_window=65, max_slope=0.1): x, y in m
+pose           beyond the thesis (§5.2): the position pipeline whose one
+               network decodes x, y (cm words) and yaw (whole-degree words);
+               yaw filtered on the circle: x, y in m, yaw in degrees
 =============  =============================================================
 
 The thesis filters the yaw with the median only (section 4.1) and the
@@ -52,8 +55,10 @@ from .exceptions import RecordingError
 
 __all__ = [
     "make_orientation_pipeline",
+    "make_pose_pipeline",
     "make_position_pipeline",
     "orientation_target",
+    "pose_target",
     "position_target",
 ]
 
@@ -140,6 +145,46 @@ def make_position_pipeline(**params) -> Pipeline:
     return pipeline.set_output(transform="pandas").set_params(**params)
 
 
+def make_pose_pipeline(**params) -> Pipeline:
+    """One sequence-to-sequence network for the whole pose ``x, y, yaw``.
+
+    The joint pose model the thesis names as future work (§5.2): the
+    position pipeline, whose translator decodes three words per row (x and y
+    in centimetres, yaw in whole degrees: ``target_scale=(100, 100, 1)``),
+    so one encoder reading one sentence serves the whole pose. The filter
+    works per column: median 25 on all three (yaw on the circle, so the
+    ±180° crossing is no jump), the slope filter on x and y only (0.1 m per
+    step).
+
+    Parameters
+    ----------
+    **params
+        Passed to ``Pipeline.set_params``, e.g.
+        ``model__estimator__front_end_stride=8`` (a learned front end: 8×
+        fewer encoder steps).
+
+    Returns
+    -------
+    pipeline : sklearn.pipeline.Pipeline
+        Unfitted; fit it on a synchronized frame and :func:`pose_target` of
+        it. ``predict`` returns ``(n, 3)``: x, y in metres, yaw in degrees.
+
+    Examples
+    --------
+    >>> pipe = make_pose_pipeline(model__estimator__front_end_stride=8)
+    >>> pipe.named_steps["model"].estimator.target_scale
+    (100, 100, 1)
+    >>> pipe.named_steps["model"].angular
+    [None, None, 'degrees']
+    """
+    pipeline = make_position_pipeline(
+        model__estimator__target_scale=(100, 100, 1),
+        model__max_slope=[0.1, 0.1, np.inf],
+        model__angular=[None, None, "degrees"],
+    )
+    return pipeline.set_params(**params)
+
+
 def _target_columns(frame, columns: list[str], where: str) -> np.ndarray:
     if not isinstance(frame, pd.DataFrame):
         raise RecordingError(
@@ -210,3 +255,31 @@ def position_target(frame, topic="ground_truth") -> np.ndarray:
     return _target_columns(
         frame, [column(topic, "x"), column(topic, "y")], "position_target"
     )
+
+
+def pose_target(frame, topic="ground_truth") -> np.ndarray:
+    """``x, y`` (m) and yaw (degrees) of ``topic``: the joint pose target.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A synchronized frame with ``"{topic}.x"``, ``"{topic}.y"`` and
+        ``"{topic}.yaw"`` (radians).
+    topic : str, default="ground_truth"
+        The topic holding the reference poses.
+
+    Returns
+    -------
+    pose : ndarray of float64 of shape (n_samples, 3)
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> frame = pd.DataFrame({"ground_truth.x": [1.0], "ground_truth.y": [2.0],
+    ...                       "ground_truth.yaw": [-1.57079633]})
+    >>> pose_target(frame).round(3).tolist()
+    [[1.0, 2.0, -90.0]]
+    """
+    columns = [column(topic, f) for f in ("x", "y", "yaw")]
+    x, y, yaw = _target_columns(frame, columns, "pose_target").T
+    return np.column_stack([x, y, np.degrees(yaw)])

@@ -2,8 +2,9 @@
 
 Each strategy draws small objects (a few rows, a few beams) so that hundreds of
 examples run in seconds. Where the test needs to know what was broken, the
-strategy returns it next to the object (a ``Stamps`` or ``Frame`` record), so
-the test can predict "must work" or "must raise, naming this topic".
+strategy returns it next to the object (a ``Stamps``, ``Frame`` or ``Params``
+record), so the test can predict "must work" or "must raise, naming this topic"
+(or parameter).
 
 Finite values stay within +-1e12: far beyond any physical reading, yet far from
 float64 overflow, whose cases have their own (xfail) tests.
@@ -380,3 +381,36 @@ garbage_bytes = st.one_of(
     st.just(b"\x1f\x8b\x08\x00garbage"),  # a gzip header, then nothing valid
     st.just("é".encode("latin-1") * 5),
 )
+
+
+# ------------------------------------------------------------- estimator parameters
+class Params(NamedTuple):
+    params: dict  # keyword arguments of the estimator
+    bad: list  # names whose value must be refused
+    maybe: list  # names whose value may work, or be refused naming the name
+
+
+@st.composite
+def estimator_params(draw, table: dict, one_in: int = 12) -> Params:
+    """Keyword arguments from ``table``: name -> ``(good, bad)`` or ``(good,
+    bad, maybe)`` lists of values. Each name gets a good value, except about
+    one time in ``one_in`` a bad or (where listed) a "maybe" value."""
+    params, bad, maybe = {}, [], []
+    for name, values in table.items():
+        good, wrong, risky = (*values, [])[:3]
+        pick = draw(rarely(one_in)) and (wrong or risky)
+        if not pick:
+            params[name] = draw(st.sampled_from(good))
+            continue
+        value = draw(st.sampled_from([*wrong, *risky]))
+        params[name] = value
+        # ``in`` would compare with ==: NaN and arrays need identity
+        (bad if any(value is w for w in wrong) else maybe).append(name)
+    return Params(params, bad, maybe)
+
+
+def token_ids(draw, shape, low: int = 4, high: int = 15) -> np.ndarray:
+    """Token ids of ``shape`` (int64) past the reserved ids 0-3."""
+    size = int(np.prod(shape))
+    ids = draw(st.lists(st.integers(low, high), min_size=size, max_size=size))
+    return np.array(ids, dtype=np.int64).reshape(shape)

@@ -81,6 +81,8 @@ def test_accuracy_rows_cover_every_configuration(tiny_run, name):
             assert row[key] is None or row[key] >= 0, (row["config"], key)
     headlines = {r["config"] for r in rows if r.get("headline")}
     assert headlines == {r["config"] for r in rows if "error" not in r}
+    # only a peer may fail (an optional library missing); ours must all run
+    assert [r["error"] for r in rows if "error" in r and r["role"] != "peer"] == []
 
 
 def test_room_is_scored_against_target_and_true_pose(tiny_run):
@@ -144,6 +146,34 @@ def test_only_runs_the_sections_asked_for(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     results = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
     assert list(results["sections"]) == ["optiodom"]
+
+
+def test_architecture_benchmark_prints_one_row_per_variant():
+    variants = ["front end, stride 8", "front end 8, GRU"]
+    done = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "benchmarks" / "bench_architectures.py"),
+            "--durations",
+            "8",
+            "6",
+            "--epochs",
+            "1",
+            "--variants",
+            *variants,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"},
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [
+        line for line in done.stdout.splitlines() if line.startswith(tuple(variants))
+    ]
+    assert [r.split()[-9] for r in rows] == ["25", "25"]  # 196 tokens / 8
+    for row in rows:  # fit s, s/epoch, 2 x (x, y, yaw): all finite numbers
+        assert np.isfinite([float(v) for v in row.split()[-8:]]).all()
 
 
 # -- the pieces, in process ---------------------------------------------------

@@ -194,3 +194,24 @@ def test_demo_optiodom_writes_a_report(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "calibrated position RMS (m)" in result.stdout
     assert (tmp_path / "out" / "report.md").is_file()
+
+
+def test_demo_variants_are_exclusive(tmp_path):
+    result = run("demo", "--relative", "--joint", "--out", str(tmp_path / "out"))
+    assert result.returncode != 0
+    assert "not allowed with argument" in result.stderr
+
+
+def test_demo_joint_reaches_the_experiment(monkeypatch, tmp_path):
+    from seq2seq_pose import cli, experiment
+
+    seen = {}
+
+    def fake(dataset, **kwargs):
+        seen.update(kwargs)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(experiment, "run_experiment", fake)
+    with pytest.raises(SystemExit):
+        cli.main(["demo", "--fast", "--joint", "--out", str(tmp_path)])
+    assert seen["joint"] is True and seen["relative"] is False

@@ -504,3 +504,46 @@ def test_increments_and_compose_are_inverse(data):
     back = compose(truth[0], se2_increments(truth))
     np.testing.assert_allclose(back[:, :2], truth[:, :2])
     np.testing.assert_allclose(angle_difference(back[:, 2], truth[:, 2]), 0, atol=1e-9)
+
+
+# --------------------------------------------------------------------------
+# odometry_correction: the motion model calibrated on training data
+# --------------------------------------------------------------------------
+def test_linear_correction_learns_the_odometry_scale_errors(data):
+    truth = make_truth(2000)
+    odom = make_odometry(truth, std=ODOM_STD * 0.1, seed=11)
+    meas, _, _ = make_measurements(truth, seed=12)
+    plain = PoseFusion().fit(odom, meas, truth)
+    corrected = PoseFusion(odometry_correction="linear").fit(odom, meas, truth)
+    np.testing.assert_array_equal(plain.odometry_matrix_, np.eye(3))
+    # true increments = odometry increments / (1 + bias), per component (the
+    # lateral one only roughly: it is fitted on 1 s arcs, where it mixes in
+    # forward motion times turn)
+    expected = 1 / (1 + ODOM_BIAS)
+    diagonal = np.diag(corrected.odometry_matrix_)
+    np.testing.assert_allclose(diagonal[[0, 2]], expected[[0, 2]], atol=2e-3)
+    np.testing.assert_allclose(diagonal[1], expected[1], atol=1e-2)
+    # less drift left to explain: smaller fitted odometry noise, better poses
+    for term in ((0, 0), (2, 1)):  # forward per metre, yaw per radian
+        assert corrected.odometry_std_[term] < 0.5 * plain.odometry_std_[term]
+    test_odom = make_odometry(data["truth"], std=ODOM_STD * 0.1)
+    errors = {
+        name: position_rmse(data["truth"], est.filter(test_odom, data["meas"]))
+        for name, est in (("plain", plain), ("corrected", corrected))
+    }
+    assert errors["corrected"] < 0.8 * errors["plain"]
+
+
+def test_no_correction_without_fit():
+    fusion = PoseFusion(
+        measurement_std=MEAS_STD, odometry_std=ODOM_STD, odometry_correction="linear"
+    )
+    truth = make_truth(50)
+    np.testing.assert_allclose(
+        fusion.filter(truth, truth),
+        PoseFusion(measurement_std=MEAS_STD, odometry_std=ODOM_STD).filter(
+            truth, truth
+        ),
+    )
+    with pytest.raises(InvalidParameterError, match="'odometry_correction'"):
+        PoseFusion(odometry_correction="affine").fit(truth, truth, truth)

@@ -13,13 +13,15 @@ from sklearn.model_selection import (
 )
 
 from seq2seq_pose import RecordingError, SyncTopics
-from seq2seq_pose._filters import rolling_median
+from seq2seq_pose._filters import median_slope_filter, rolling_median
 from seq2seq_pose.datasets import make_monarch_run
 from seq2seq_pose.metrics import rmse
 from seq2seq_pose.pipelines import (
     make_orientation_pipeline,
+    make_pose_pipeline,
     make_position_pipeline,
     orientation_target,
+    pose_target,
     position_target,
 )
 
@@ -90,6 +92,31 @@ def test_position_pipeline_predicts_metres(position, test):
     assert (model.median_window, model.slope_window, model.max_slope) == (25, 65, 0.1)
     words = model.estimator_.target_tokenizer_.words_
     assert model.estimator_.n_target_words_ == len(words)
+
+
+def test_pose_pipeline_decodes_x_y_and_yaw_in_one_network(train, test):
+    target = pose_target(train)
+    pipe = make_pose_pipeline(**POSITION, model__estimator__front_end_stride=8)
+    pipe.fit(train, target)
+    net = pipe.named_steps["model"].estimator_
+    assert net.n_outputs_ == 3 and net.net_.module_.encoder_steps(196) == 25
+    stages = pipe[-1].predict_stages(pipe[:-1].transform(test))
+    raw, filtered = stages["raw"], stages["filtered"]
+    assert raw.shape == (len(test), 3) and np.isfinite(filtered).all()
+    # yaw words are whole degrees; x and y centimetres
+    np.testing.assert_array_equal(raw[:, 2], np.rint(raw[:, 2]))
+    np.testing.assert_allclose(raw[:, :2] * 100, np.rint(raw[:, :2] * 100), atol=1e-9)
+    # yaw is median-filtered on the circle, never the slope filter
+    circular = median_slope_filter(
+        raw[:, 2], median_window=25, max_slope=None, angular="degrees"
+    )
+    np.testing.assert_allclose(filtered[:, 2], circular)
+
+
+def test_pose_target_is_metres_and_degrees(train):
+    pose = pose_target(train)
+    np.testing.assert_allclose(pose[:, :2], position_target(train))
+    np.testing.assert_allclose(pose[:, 2], orientation_target(train))
 
 
 @pytest.mark.parametrize("fitted", ["orientation", "position"])

@@ -54,15 +54,17 @@ def test_sklearn_compatible(estimator, check):
 
 
 # -- what it learns ---
+def learner(**params):
+    """A translator big enough to learn ``make_data``'s spelling."""
+    return Seq2SeqPositionTranslator(
+        embedding_dim=16, hidden_size=32, random_state=0, **params
+    )
+
+
 def test_learns_to_translate_tokens_into_positions():
     X, y = make_data(240, n_tokens=6)
-    model = Seq2SeqPositionTranslator(
-        embedding_dim=16,
-        hidden_size=32,
-        max_epochs=25,
-        batch_size=16,
-        random_state=0,
-        net_params={"optimizer__lr": 1e-2},
+    model = learner(
+        max_epochs=25, batch_size=16, net_params={"optimizer__lr": 1e-2}
     ).fit(X, y)
     exact = np.isclose(model.predict(X), y).mean(axis=0)
     # x is read from the first token, y from the second (decoded after x).
@@ -144,7 +146,7 @@ def test_words_are_refused(data):
     X, y = data
     text = X.astype(object)
     text[0, 0] = "START_"  # the words themselves, not their ids
-    with pytest.raises(ValueError, match="could not convert"):
+    with pytest.raises(RecordingError, match="'START_' in column 0, row 0"):
         Seq2SeqPositionTranslator(**TINY).fit(text, y)
 
 
@@ -266,6 +268,8 @@ VARIANTS = [
     {"attention": "bahdanau"},
     {"cell": "gru", "bidirectional": True, "attention": "luong"},
     {"cell": "lstm", "bidirectional": True, "attention": "bahdanau"},
+    {"front_end_stride": 3},
+    {"front_end_stride": 4, "cell": "gru", "bidirectional": True, "attention": "luong"},
 ]
 SMALL = {"embedding_dim": 4, "hidden_size": 8, "max_epochs": 1, "random_state": 0}
 
@@ -289,6 +293,90 @@ def test_unrolled_encoder_matches_the_fused_variants(cell, bidirectional, attent
         30, 12, 5, 7, 0.3, cell=cell, bidirectional=bidirectional, attention=attention
     ).double()
     assert_unrolled_matches_fused(net)
+
+
+@pytest.mark.parametrize("stride", [1, 4, 25])
+def test_unrolled_encoder_matches_the_fused_one_behind_a_front_end(stride):
+    torch.manual_seed(0)
+    net = Seq2SeqNet(30, 12, 5, 7, 0.3, front_end_stride=stride).double()
+    assert_unrolled_matches_fused(net)
+
+
+def test_front_end_turns_blocks_of_tokens_into_encoder_steps():
+    torch.manual_seed(0)
+    net = Seq2SeqNet(30, 12, embedding_dim=5, hidden_size=7, front_end_stride=4)
+    tokens = torch.randint(1, 30, (3, 10))  # 10 tokens: 3 blocks, the last padded
+    steps = net._source(tokens)
+    assert steps.shape == (3, 3, 5) and net.encoder_steps(10) == 3
+    # A block sees its own tokens only: changing token 9 moves block 3 alone.
+    changed = tokens.clone()
+    changed[:, 9] = (changed[:, 9] % 29) + 1
+    moved = (net._source(changed) - steps).abs().amax(dim=(0, 2))
+    assert moved[:2].max() == 0 and moved[2] > 0
+    # Zero padding: the last block equals the conv over [tokens 8, 9, 0-vectors].
+    emb = net.source_embedding(tokens[:, 8:])
+    w, b = net.front_end.weight, net.front_end.bias
+    expected = torch.einsum("bke,fek->bf", emb, w[:, :, :2]) + b
+    torch.testing.assert_close(steps[:, 2], expected)
+
+
+def test_front_end_is_off_by_default_and_refuses_bad_strides():
+    assert not hasattr(Seq2SeqNet(10, 6, 4, 5), "front_end")
+    with pytest.raises(ValueError, match="front_end_stride must be"):
+        Seq2SeqNet(10, 6, front_end_stride=0)
+
+
+@pytest.mark.parametrize("stride", [0, 2.5, "8"])
+def test_invalid_front_end_stride_fails_before_training(data, stride):
+    X, y = data
+    with pytest.raises(InvalidParameterError, match="'front_end_stride'"):
+        Seq2SeqPositionTranslator(**TINY, front_end_stride=stride).fit(X, y)
+
+
+def test_front_end_still_learns():
+    X, y = make_data(240, n_tokens=12)
+    model = learner(max_epochs=40, lr=1e-2, front_end_stride=4).fit(X, y)
+    # x and y are spelled by tokens 0 and 1: both in the first block.
+    assert np.abs(model.predict(X) - y).mean() < 0.05
+
+
+# -- the joint pose model: one scale per target column ---
+def test_per_column_scales_decode_x_y_and_yaw_in_one_network():
+    X, y = make_data(240, n_tokens=6)
+    yaw = (X[:, 2] - 10) * 15.0  # degrees, -90 ... 75
+    model = learner(max_epochs=40, lr=1e-2, target_scale=(100, 100, 1)).fit(
+        X, np.column_stack([y, yaw])
+    )
+    assert model.n_outputs_ == 3
+    # Centimetre and whole-degree words share one vocabulary.
+    assert {-90, 75} <= set(model.target_tokenizer_.words_[N_SPECIAL:])
+    pred = model.predict(X)
+    assert np.abs(pred[:, :2] - y).mean() < 0.05
+    assert np.mean(pred[:, 2] == yaw) > 0.75  # whole-degree words, decoded exactly
+
+
+def test_per_column_clip_counts_per_column(data):
+    X, y = data
+    with pytest.warns(DataWarning, match=r"by column \[0, \d+\]") as record:
+        Seq2SeqPositionTranslator(
+            **TINY, target_scale=(100, 100), target_clip=(1000, 10)
+        ).fit(X, y)
+    assert "[10.0, 0.1]" in str(record[0].message)
+
+
+@pytest.mark.parametrize(
+    "params, match",
+    [
+        ({"target_scale": (100, 100, 1)}, "target_scale has 3 value"),
+        ({"target_scale": (100, -1)}, "target_scale must hold positive numbers"),
+        ({"target_clip": (999, 2.5)}, "target_clip must hold positive ints"),
+        ({"target_clip": (999, 0)}, "target_clip must hold positive ints"),
+    ],
+)
+def test_bad_per_column_scales_name_the_parameter(data, params, match):
+    X, y = data
+    with pytest.raises(ValueError, match=match):
+        Seq2SeqPositionTranslator(**TINY, **params).fit(X, y)
 
 
 def test_gru_carries_one_state_and_bridge_maps_both_directions():

@@ -56,6 +56,29 @@ def test_yaw_from_the_quaternion_wraps_in_degrees():
     np.testing.assert_allclose(pred, truth, atol=1e-6)
 
 
+def test_joint_pose_wraps_only_the_angular_column():
+    X, yaw = frame()
+    truth = np.column_stack(
+        [X["odom.x"] + 200.0, X["odom.y"], (np.degrees(yaw) + 185) % 360 - 180]
+    )
+    model = OdometryRelative(
+        LinearRegression(),
+        base=("odom.x", "odom.y", "odom.yaw"),
+        angular=[None, None, "degrees"],
+    ).fit(X, truth)
+    # x keeps its 200 m residual (never wrapped); yaw's is 5 degrees once wrapped
+    np.testing.assert_allclose(
+        model.estimator_.predict(X), [[200.0, 0.0, 5.0]] * 50, atol=1e-6
+    )
+    np.testing.assert_allclose(model.predict(X), truth, atol=1e-6)
+    with pytest.raises(ValueError, match="angular has 2 entries"):
+        OdometryRelative(
+            LinearRegression(),
+            base=("odom.x", "odom.y", "odom.yaw"),
+            angular=[None, "degrees"],
+        ).fit(X, truth)
+
+
 def test_bad_input():
     X, _ = frame()
     with pytest.raises(RecordingError, match="odom.z"):

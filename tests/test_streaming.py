@@ -6,6 +6,7 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from conftest import tiny_joint
 from sklearn.exceptions import NotFittedError
 
 from seq2seq_pose import (
@@ -103,6 +104,20 @@ def test_streaming_equals_offline_causal_predict(fitted, run, online):
     np.testing.assert_allclose(poses, offline, rtol=1e-9, atol=1e-9)
     assert estimator.n_poses_ == len(offline)
     assert estimator.n_data_warnings_ > 0  # counted, not shown at every row
+
+
+def test_streaming_a_joint_pose_model(run, msgs):
+    """One estimator for x, y and yaw (PoseModel(pose=...)) streams too."""
+    pose = tiny_joint(model__causal=True)
+    model = PoseModel(
+        sync=SyncTopics(method="previous"), pose=pose, ground_truth="ground_truth"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        model.fit(run)
+        offline = model.predict(run).to_numpy()
+    poses = stream(StreamingPoseEstimator(model), msgs)
+    np.testing.assert_allclose(poses, offline, rtol=1e-9, atol=1e-9)
 
 
 def test_buffers_stay_bounded_and_reset_restarts(fitted, msgs, online):
