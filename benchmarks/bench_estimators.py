@@ -142,8 +142,11 @@ def orientation(train, test, epochs, seed):
     return pipe
 
 
-def position(train, test, epochs, seed, curve):
-    params = {"model__estimator__random_state": seed}
+def position(train, test, epochs, seed, curve, front_end_stride=None):
+    params = {
+        "model__estimator__random_state": seed,
+        "model__estimator__front_end_stride": front_end_stride,
+    }
     if epochs:
         params["model__estimator__max_epochs"] = epochs
     pipe = make_position_pipeline(**params)
@@ -317,14 +320,18 @@ def throughput(pos, test, repeat=3):
     with torch.inference_mode():
         for _ in range(repeat):
             start = time.perf_counter()
-            module.encoder(module.source_embedding(t))
+            module.encoder(module.encoder_input(t))
             enc = min(enc, time.perf_counter() - start)
     print("\n== greedy decoding (best of 3)")
     print(
         f"predict: {len(tokens) / best:.0f} rows/s over {len(tokens)} rows of "
         f"{tokens.shape[1]} tokens (target >= 5000 rows/s on 2 cores)"
     )
-    print(f"encoder forward alone (fused nn.LSTM, 256 rows): {256 / enc:.0f} rows/s")
+    steps = module.encoder_steps(t.shape[1])
+    print(
+        f"encoder forward alone (fused nn.LSTM, {steps} steps, 256 rows): "
+        f"{256 / enc:.0f} rows/s"
+    )
 
 
 def main(argv=None):
@@ -351,6 +358,12 @@ def main(argv=None):
         default=None,
         help="torch threads (default: torch's choice)",
     )
+    parser.add_argument(
+        "--front-end-stride",
+        type=int,
+        default=None,
+        help="the position network's learned front end (tokens per encoder step)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if args.threads:
@@ -370,7 +383,7 @@ def main(argv=None):
         f"({time.perf_counter() - start:.1f} s)"
     )
     orient = orientation(train, test, o_epochs, args.seed)
-    pos = position(train, test, p_epochs, args.seed, args.curve)
+    pos = position(train, test, p_epochs, args.seed, args.curve, args.front_end_stride)
     throughput(pos, test)
     overhead(
         orient,

@@ -9,6 +9,7 @@ which the networks must never see as NaN or inf.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import lru_cache
 from numbers import Integral, Real
 
 import numpy as np
@@ -67,6 +68,40 @@ def _readings(values: pd.Series, name: str) -> np.ndarray:
     raise RecordingError(
         f"LidarDecimator: column {name!r} holds {dtype} values{example}; laser "
         "ranges must be numbers (NaN or inf for no reading)"
+    )
+
+
+@lru_cache(maxsize=16)  # a stream transforms rows of the same columns
+def _output_runs(names: tuple[str, ...], first: tuple) -> tuple:
+    """The output in order: ``(None, slice)`` for a run of passed-through
+    columns, ``(topic, None)`` where the kept beams of a topic go.
+
+    ``first`` pairs each laser topic with its first kept beam column.
+    """
+    owner = {b: t for t, _ in first for b in beam_columns(names, t)}
+    firsts = dict(first)
+    runs, start = [], 0
+    for i, name in enumerate(names):
+        topic = owner.get(name)
+        if topic is None:
+            continue
+        if start < i:
+            runs.append((None, slice(start, i)))
+        start = i + 1
+        if name == firsts[topic]:
+            runs.append((topic, None))
+    if start < len(names):
+        runs.append((None, slice(start, len(names))))
+    return tuple(runs)
+
+
+def _same_columns(X: pd.DataFrame, estimator) -> bool:
+    """Whether ``X`` has exactly the columns ``estimator`` saw in ``fit``."""
+    names = getattr(estimator, "feature_names_in_", None)
+    return (
+        names is not None
+        and len(X.columns) == len(names)
+        and bool((X.columns.astype(str) == names).all())
     )
 
 
@@ -276,7 +311,10 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
             number of beams than in ``fit``, or other columns.
         """
         check_is_fitted(self)
-        if isinstance(X, pd.DataFrame):
+        # The usual case, a frame with the columns of fit (one row at a time
+        # when streaming): their beam counts and layout are those of fit.
+        same = isinstance(X, pd.DataFrame) and _same_columns(X, self)
+        if isinstance(X, pd.DataFrame) and not same:
             self._check_beam_counts(X)
         X = check_synchronized(self, X, reset=False, active=bool(self.steps))
         if not isinstance(X, pd.DataFrame):
@@ -288,7 +326,7 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
             plain = X.copy(deep=False)  # lazy (CoW); no attrs to copy per column
             plain.attrs = {}
             pieces = []
-            for topic, run in self._runs([str(c) for c in X.columns]):
+            for topic, run in self._runs(tuple(str(c) for c in X.columns)):
                 if topic is None:  # passed through; copied so X can be freed
                     pieces.append(plain.iloc[:, run].copy())
                     continue
@@ -302,31 +340,33 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
         out.attrs = self._attrs(X.attrs, n_replaced, n_readings)
         return out
 
-    def _runs(self, names: list[str]):
-        """The output in order: ``(None, slice)`` for a run of passed-through
-        columns, ``(topic, None)`` where the kept beams of a topic go."""
-        owner = {b: t for t in self.steps for b in beam_columns(names, t)}
-        start = 0
-        for i, name in enumerate(names):
-            topic = owner.get(name)
-            if topic is None:
-                continue
-            if start < i:
-                yield None, slice(start, i)
-            start = i + 1
-            if name == self.beams_[topic][0]:
-                yield topic, None
-        if start < len(names):
-            yield None, slice(start, len(names))
+    def _runs(self, names: tuple[str, ...]):
+        """See :func:`_output_runs`."""
+        first = tuple((t, str(self.beams_[t][0])) for t in self.steps)
+        return _output_runs(names, first)
 
     def _clean(self, X: pd.DataFrame, topic: str) -> tuple[np.ndarray, int]:
         """The kept beams of ``topic`` as a ``(n_beams, n_rows)`` block with
         invalid readings replaced, and how many were replaced."""
-        beams = [_readings(X[b], b) for b in self.beams_[topic]]
-        dtype = np.result_type(*(b.dtype for b in beams), np.float32)
-        block = np.empty((len(beams), len(X)), dtype=dtype)
-        for row, values in zip(block, beams, strict=True):
-            row[...] = values
+        names = list(self.beams_[topic])
+        columns = X[names]
+        dtypes = set(columns.dtypes)
+        if (
+            len(dtypes) == 1
+            and isinstance(d := dtypes.pop(), np.dtype)
+            and d.kind in "iuf"
+        ):
+            # one plain numeric dtype (every frame SyncTopics makes): one copy
+            dtype = np.result_type(d, np.float32)
+            # a fresh (n_rows, n_beams) array in pandas' column-major layout:
+            # its transpose is the C-ordered block, no further copy
+            block = columns.to_numpy(dtype, copy=True).T
+        else:  # mixed or odd dtypes: column by column, naming a bad one
+            beams = [_readings(X[b], b) for b in names]
+            dtype = np.result_type(*(b.dtype for b in beams), np.float32)
+            block = np.empty((len(beams), len(X)), dtype=dtype)
+            for row, values in zip(block, beams, strict=True):
+                row[...] = values
         bad = invalid_ranges(block, *self.range_limits_[topic])
         block[bad] = self._fill_value(topic)
         return block, int(np.count_nonzero(bad))

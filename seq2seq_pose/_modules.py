@@ -326,8 +326,9 @@ class Seq2SeqNet(nn.Module):
             return tokens.device.type == "cpu" and long
         return bool(self.unroll)
 
-    def _source(self, tokens):
-        """The encoder input ``(batch, steps, embedding_dim)`` of ``tokens``."""
+    def encoder_input(self, tokens):
+        """The encoder input ``(batch, steps, embedding_dim)`` of ``tokens``: the
+        embedded tokens, or the front end's blocks of them."""
         embedded = self.dropout(self.source_embedding(tokens))
         if self.stride is None:
             return embedded
@@ -338,10 +339,10 @@ class Seq2SeqNet(nn.Module):
     def _run_encoder(self, tokens, outputs):
         """``nn.LSTM``/``nn.GRU`` convention: batch-first outputs (or None), state."""
         if not self._unrolled(tokens):
-            out, state = self.encoder(self._source(tokens))
+            out, state = self.encoder(self.encoder_input(tokens))
             return (out if outputs else None), state
         if self.stride is not None or (self.training and self.dropout.p > 0):
-            embedded = self._source(tokens)
+            embedded = self.encoder_input(tokens)
 
             def gates(suffix):
                 return input_gates(self.encoder, embedded, suffix)

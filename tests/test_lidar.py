@@ -66,6 +66,20 @@ def test_thesis_steps_on_toy_recording(synced):
     pd.testing.assert_frame_equal(out[others], synced[others])
 
 
+def test_one_row_at_a_time_equals_the_whole_frame(synced):
+    # the streaming case: frames with the columns of fit, one row each
+    dec = LidarDecimator().fit(synced)
+    whole = dec.transform(synced)
+    rows = [dec.transform(synced.iloc[[i]]) for i in (0, 3, len(synced) - 1)]
+    for i, row in zip((0, 3, len(synced) - 1), rows):
+        pd.testing.assert_frame_equal(row, whole.iloc[[i]])
+    # a text column in the layout of fit is still named
+    bad = synced.iloc[:2].astype({"scan.range_0005": object})
+    bad.loc[bad.index[0], "scan.range_0005"] = "far"
+    with pytest.raises(RecordingError, match="'scan.range_0005' holds"):
+        dec.transform(bad)
+
+
 def test_step_one_keeps_every_beam(synced):
     out = LidarDecimator(steps={"scan": 1}).fit_transform(synced)
     assert list(out.columns) == list(synced.columns)

@@ -306,12 +306,12 @@ def test_front_end_turns_blocks_of_tokens_into_encoder_steps():
     torch.manual_seed(0)
     net = Seq2SeqNet(30, 12, embedding_dim=5, hidden_size=7, front_end_stride=4)
     tokens = torch.randint(1, 30, (3, 10))  # 10 tokens: 3 blocks, the last padded
-    steps = net._source(tokens)
+    steps = net.encoder_input(tokens)
     assert steps.shape == (3, 3, 5) and net.encoder_steps(10) == 3
     # A block sees its own tokens only: changing token 9 moves block 3 alone.
     changed = tokens.clone()
     changed[:, 9] = (changed[:, 9] % 29) + 1
-    moved = (net._source(changed) - steps).abs().amax(dim=(0, 2))
+    moved = (net.encoder_input(changed) - steps).abs().amax(dim=(0, 2))
     assert moved[:2].max() == 0 and moved[2] > 0
     # Zero padding: the last block equals the conv over [tokens 8, 9, 0-vectors].
     emb = net.source_embedding(tokens[:, 8:])
