@@ -138,19 +138,34 @@ def _read(path, topics: dict | None = None) -> dict:
 def _model_from_config(config: dict):
     from ._kinematics import MecanumOdometry
     from ._model import PoseModel
+    from ._relative import OdometryRelative
     from ._sync import SyncTopics
-    from .pipelines import make_orientation_pipeline, make_position_pipeline
+    from .pipelines import (
+        make_orientation_pipeline,
+        make_pose_pipeline,
+        make_position_pipeline,
+    )
 
     steps = {"decimate__steps": config["decimate"]["steps"]}
     pipelines = {}
-    for name, factory in (
-        ("orientation", make_orientation_pipeline),
-        ("position", make_position_pipeline),
-    ):
+    factories = {
+        "orientation": make_orientation_pipeline,
+        "position": make_position_pipeline,
+    }
+    if config["pose"] is not None:
+        factories = {"pose": make_pose_pipeline}
+    for name, factory in factories.items():
+        params = {k: v for k, v in config[name].items() if k != "relative"}
         try:
-            pipelines[name] = factory(**steps, **config[name])
+            pipelines[name] = factory(**steps, **params)
         except ValueError as exc:  # sklearn: "Invalid parameter ..."
             raise ConfigError(f"config: [{name}] {exc}") from None
+    if config["pose"] is not None and config["pose"]["relative"]:
+        pipelines["pose"] = OdometryRelative(
+            pipelines["pose"],
+            base=("odom.x", "odom.y", "odom.yaw"),
+            angular=[None, None, "degrees"],
+        )
     try:
         kinematics = MecanumOdometry(**config["kinematics"])
     except TypeError as exc:
@@ -162,8 +177,9 @@ def _model_from_config(config: dict):
         ]
     return PoseModel(
         sync=SyncTopics(**config["sync"]),
-        orientation=pipelines["orientation"],
-        position=pipelines["position"],
+        orientation=pipelines.get("orientation"),
+        position=pipelines.get("position"),
+        pose=pipelines.get("pose"),
         ground_truth=config["ground_truth"]["source"],
         kinematics=kinematics,
         inputs=inputs,
@@ -172,6 +188,7 @@ def _model_from_config(config: dict):
 
 def _fit(args) -> int:
     from .config import load_config, parse_config
+    from .experiment import network_prefixes
     from .persistence import save_model
 
     config = load_config(args.config) if args.config else parse_config({})
@@ -180,10 +197,7 @@ def _fit(args) -> int:
     recording = _read(args.bag, config["topics"])
     model = _model_from_config(config)
     if not args.quiet:
-        model.set_params(
-            orientation__model__estimator__verbose=1,
-            position__model__estimator__verbose=1,
-        )
+        model.set_params(**{f"{p}verbose": 1 for p in network_prefixes(model)})
     model.fit(recording)
     save_model(
         model,

@@ -29,6 +29,16 @@ Example ``config.toml``::
     [position]               # set_params of make_position_pipeline
     "model__estimator__max_epochs" = 20
 
+Beyond the thesis, a ``[pose]`` section (even an empty one) replaces the two
+networks by one for the whole pose (``make_pose_pipeline``; its keys are its
+``set_params`` names, plus ``relative``, default true: learn the correction
+to the ``odom`` pose); ``[orientation]`` and ``[position]`` must then be
+absent::
+
+    [pose]
+    relative = true
+    "model__estimator__front_end_stride" = 8
+
 Examples
 --------
 >>> cfg = parse_config({"sync": {"reference": "scan"}})
@@ -63,9 +73,10 @@ DEFAULTS: dict = {
     "decimate": {"steps": {"scan": 5, "scan2": 10}},
     "orientation": {},
     "position": {},
+    "pose": None,  # absent: the thesis's two networks
 }
 # sections whose keys are free (topic names, estimator parameters)
-_FREE = {"topics", "kinematics", "orientation", "position"}
+_FREE = {"topics", "kinematics", "orientation", "position", "pose"}
 _KINEMATICS = {
     "wheel_radius",
     "lx",
@@ -117,6 +128,8 @@ def parse_config(raw: dict) -> dict:
                     raise ConfigError(
                         f"config: unknown key {key!r} in [{section}] (valid: {valid})"
                     )
+        if config[section] is None:
+            config[section] = {}
         config[section].update(copy.deepcopy(values))
 
     for topic, name in config["topics"].items():
@@ -141,6 +154,19 @@ def parse_config(raw: dict) -> dict:
             f"config: unknown key(s) {sorted(unknown)} in [kinematics] "
             f"(valid: {', '.join(sorted(_KINEMATICS))})"
         )
+    pose = config["pose"]
+    if pose is not None:
+        if config["orientation"] or config["position"]:
+            raise ConfigError(
+                "config: [pose] (one network for the whole pose) replaces "
+                "[orientation] and [position]; give either, not both"
+            )
+        pose.setdefault("relative", True)
+        if not isinstance(pose["relative"], bool):
+            raise ConfigError(
+                f"config: [pose] relative must be true or false, got "
+                f"{pose['relative']!r}"
+            )
     steps = config["decimate"]["steps"]
     if not isinstance(steps, dict):
         raise ConfigError(f"config: [decimate] steps must be a table, got {steps!r}")

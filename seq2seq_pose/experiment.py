@@ -77,6 +77,18 @@ def pipeline_stages(pipeline, X) -> dict[str, np.ndarray]:
     return final.predict_stages(pipeline[:-1].transform(X))
 
 
+def network_prefixes(model: PoseModel) -> list[str]:
+    """``set_params`` prefixes of the networks of ``model``'s pipelines, e.g.
+    ``"position__model__estimator__"`` (one level deeper inside an
+    :class:`~seq2seq_pose.OdometryRelative`)."""
+    names = ("pose",) if model.pose is not None else ("orientation", "position")
+    prefixes = []
+    for name in names:
+        wrapped = isinstance(getattr(model, name), OdometryRelative)
+        prefixes.append(f"{name}__{'estimator__' if wrapped else ''}model__estimator__")
+    return prefixes
+
+
 def _sim_data(fast: bool, seed: int, durations=None):
     from .datasets import make_monarch_run, thesis_room
 
@@ -263,11 +275,7 @@ def run_experiment(
     timings["data"] = time.perf_counter() - start
     if model is None:
         model = make_demo_model(dataset, fast, relative, joint)
-    names = ("pose",) if model.pose is not None else ("orientation", "position")
-    for name in names:
-        # the network sits one level deeper inside an OdometryRelative
-        wrapped = isinstance(getattr(model, name), OdometryRelative)
-        prefix = f"{name}__{'estimator__' if wrapped else ''}model__estimator__"
+    for prefix in network_prefixes(model):
         model.set_params(**{f"{prefix}random_state": seed, f"{prefix}verbose": verbose})
     X_test, truth = model.synchronize(test)
     model.fit(train)

@@ -215,3 +215,46 @@ def test_demo_joint_reaches_the_experiment(monkeypatch, tmp_path):
     with pytest.raises(SystemExit):
         cli.main(["demo", "--fast", "--joint", "--out", str(tmp_path)])
     assert seen["joint"] is True and seen["relative"] is False
+
+
+def test_fit_one_network_for_the_pose_from_the_config(bag, tmp_path):
+    config = """
+[ground_truth]
+source = "ground_truth"
+[pose]
+"model__estimator__max_epochs" = 1
+"model__estimator__hidden_size" = 8
+"model__estimator__embedding_dim" = 4
+"model__estimator__front_end_stride" = 8
+"""
+    result = fit_with_config(bag, tmp_path, config)
+    assert result.returncode == 0, result.stderr
+    from seq2seq_pose import OdometryRelative, load_model
+
+    model = load_model(tmp_path / "m.joblib")
+    assert isinstance(model.pose_, OdometryRelative) and not hasattr(model, "position_")
+    poses = tmp_path / "poses.csv"
+    result = run(
+        "predict",
+        "--model",
+        str(tmp_path / "m.joblib"),
+        "--bag",
+        str(bag),
+        "--out",
+        str(poses),
+    )
+    assert result.returncode == 0, result.stderr
+    assert np.isfinite(pd.read_csv(poses)[["x", "y", "yaw"]].to_numpy()).all()
+
+
+@pytest.mark.parametrize(
+    "config, expected",
+    [
+        ('[pose]\n[position]\n"model__estimator__max_epochs" = 1\n', "not both"),
+        ('[pose]\nrelative = "yes"\n', "relative must be true or false"),
+        ('[pose]\n"model__estimator__epochs" = 1\n', "[pose]"),
+    ],
+    ids=["both", "relative", "unknown-parameter"],
+)
+def test_bad_pose_config(bag, tmp_path, config, expected):
+    assert expected in one_line_error(fit_with_config(bag, tmp_path, config))
