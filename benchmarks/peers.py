@@ -329,9 +329,10 @@ HELD_OUT = 0.3  # last share of the training span the fusion noise is fitted on
 def calibrated_odometry(split, cache):
     train_odom, target = odometry_poses(split.train), split.train_target
     fusion = PoseFusion(odometry_correction="linear").fit(train_odom, target, target)
-    matrix = fusion.odometry_matrix_
-    u = se2_increments(odometry_poses(split.test)) @ matrix
-    return Estimate({"raw": compose(_start_pose(split), u)}, {"matrix": matrix})
+    poses = fusion.correct_odometry(
+        odometry_poses(split.test), initial_pose=_start_pose(split)
+    )
+    return Estimate({"raw": poses}, {"matrix": fusion.odometry_matrix_})
 
 
 def _joint_network(split, epochs: int):

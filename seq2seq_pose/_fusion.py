@@ -135,6 +135,7 @@ from sklearn.utils._param_validation import (
     InvalidParameterError,
     StrOptions,
 )
+from sklearn.utils.validation import check_is_fitted
 
 from ._angles import angle_difference, wrap_angle
 from .exceptions import DataWarning, RecordingError
@@ -897,6 +898,40 @@ class PoseFusion(BaseEstimator):
             _check_std(self.measurement_std, "measurement_std", (3,), True),
             _check_std(self.odometry_std, "odometry_std", (3, 3), False),
         )
+
+    def correct_odometry(self, odometry, *, initial_pose=None) -> np.ndarray:
+        """Dead reckoning with the corrected increments (``odometry_matrix_``).
+
+        Parameters
+        ----------
+        odometry : array-like of shape (n_samples, 3) or DataFrame
+            Odometry poses ``x, y, yaw`` (radians) in time order.
+        initial_pose : array-like of shape (3,), default=None
+            Where the result starts; None: the first odometry pose.
+
+        Returns
+        -------
+        poses : ndarray of shape (n_samples, 3)
+            The increments of ``odometry`` times ``odometry_matrix_``, composed
+            from ``initial_pose``: the calibrated odometry.
+
+        Examples
+        --------
+        Odometry that reads 10 % too far, on a straight line:
+
+        >>> odom = np.zeros((30, 3))
+        >>> odom[:, 0] = 0.11 * np.arange(30)
+        >>> truth = odom / 1.1
+        >>> fusion = PoseFusion(odometry_correction="linear").fit(odom, truth, truth)
+        >>> fusion.correct_odometry(odom)[[1, -1], 0].round(6).tolist()
+        [0.1, 2.9]
+        """
+        check_is_fitted(self, "odometry_matrix_")
+        odom = _as_poses(odometry, "odometry")
+        start = (
+            odom[0] if initial_pose is None else self._initial_poses(initial_pose, 1)[0]
+        )
+        return compose(start, se2_increments(odom) @ self.odometry_matrix_)
 
     # -- filtering ----------------------------------------------------------
     def filter(self, odometry, measurements, groups=None, *, initial_pose=None):

@@ -19,6 +19,7 @@ FIGURES = {
         "thesis_error.png",
         "thesis_trajectory.png",
     ],
+    "plot_beyond_the_thesis.py": ["beyond_error.png", "beyond_trajectory.png"],
     "plot_grid_search.py": ["grid_search_scores.png", "grid_search_test.png"],
     "plot_read_bag_and_carmen.py": ["bag_round_trip.png", "mit_csail.png"],
     "plot_intel_lab.py": ["intel_paths.png", "intel_prediction.png"],

@@ -547,3 +547,24 @@ def test_no_correction_without_fit():
     )
     with pytest.raises(InvalidParameterError, match="'odometry_correction'"):
         PoseFusion(odometry_correction="affine").fit(truth, truth, truth)
+
+
+def test_correct_odometry_is_calibrated_dead_reckoning(data):
+    truth = make_truth(2000)
+    odom = make_odometry(truth, std=ODOM_STD * 0.1, seed=11)
+    fusion = PoseFusion(odometry_correction="linear").fit(odom, truth, truth)
+    test_odom = make_odometry(data["truth"], std=ODOM_STD * 0.1)
+    start = data["truth"][0]
+    corrected = fusion.correct_odometry(test_odom, initial_pose=start)
+    plain = compose(start, se2_increments(test_odom))
+    np.testing.assert_allclose(corrected[0], start)
+    error = {
+        k: position_rmse(data["truth"], v) for k, v in (("c", corrected), ("p", plain))
+    }
+    assert error["c"] < 0.5 * error["p"]
+    # the default start is the odometry's own first pose
+    np.testing.assert_allclose(fusion.correct_odometry(test_odom)[0], test_odom[0])
+    with pytest.raises(NotFittedError):
+        PoseFusion(measurement_std=MEAS_STD, odometry_std=ODOM_STD).correct_odometry(
+            test_odom
+        )
