@@ -247,6 +247,14 @@ def test_y_of_the_wrong_shape(data):
         ({"target_clip": 0}, "'target_clip'"),
         ({"optimizer": "lbfgs"}, "'optimizer'"),
         ({"net_params": {"module__hidden_size": 3}}, "use hidden_size="),
+        # the variants of §5.2
+        ({"cell": "rnn"}, "'cell'"),
+        ({"bidirectional": "yes"}, "'bidirectional'"),
+        ({"attention": "dot"}, "'attention'"),
+        ({"net_params": {"module__attention": "luong"}}, "use attention="),
+        ({"front_end_stride": 0}, "'front_end_stride'"),
+        ({"front_end_stride": 2.5}, "'front_end_stride'"),
+        ({"front_end_stride": "8"}, "'front_end_stride'"),
     ],
 )
 def test_invalid_parameters_fail_before_training(data, params, match, monkeypatch):
@@ -324,13 +332,6 @@ def test_front_end_is_off_by_default_and_refuses_bad_strides():
     assert not hasattr(Seq2SeqNet(10, 6, 4, 5), "front_end")
     with pytest.raises(ValueError, match="front_end_stride must be"):
         Seq2SeqNet(10, 6, front_end_stride=0)
-
-
-@pytest.mark.parametrize("stride", [0, 2.5, "8"])
-def test_invalid_front_end_stride_fails_before_training(data, stride):
-    X, y = data
-    with pytest.raises(InvalidParameterError, match="'front_end_stride'"):
-        Seq2SeqPositionTranslator(**TINY, front_end_stride=stride).fit(X, y)
 
 
 def test_front_end_still_learns():
@@ -416,26 +417,6 @@ def test_attention_still_learns(attention):
     loss = np.array(model.history_[:, "train_loss"])
     # Falls every epoch (by ~10% over 6 epochs, as fast as without attention).
     assert (np.diff(loss) < 0).all() and loss[-1] < 0.95 * loss[0]
-
-
-@pytest.mark.parametrize(
-    "params, match",
-    [
-        ({"cell": "rnn"}, "'cell'"),
-        ({"bidirectional": "yes"}, "'bidirectional'"),
-        ({"attention": "dot"}, "'attention'"),
-        ({"net_params": {"module__attention": "luong"}}, "use attention="),
-    ],
-)
-def test_invalid_variant_fails_before_training(data, params, match, monkeypatch):
-    X, y = data
-    started = []
-    monkeypatch.setattr(
-        "skorch.NeuralNet.partial_fit", lambda net, *a, **k: started.append(1)
-    )
-    with pytest.raises(InvalidParameterError, match=match):
-        Seq2SeqPositionTranslator(**{**TINY, **params}).fit(X, y)
-    assert not started
 
 
 def test_module_refuses_unknown_variants():
