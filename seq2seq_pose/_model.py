@@ -246,29 +246,26 @@ class PoseModel(BaseEstimator):
         self.inputs_ = self._inputs(rec)
         frame, targets = self.synchronize(rec)
         self.sync_ = self._sync(self.inputs_).fit({t: rec[t] for t in self.inputs_})
+        xy = targets[["x", "y"]].to_numpy()
         yaw_degrees = np.degrees(targets["yaw"].to_numpy())
-        self.fit_seconds_ = {}
+        if self.pose is not None:
+            jobs = {"pose": (self.pose, np.column_stack([xy, yaw_degrees]))}
+        else:
+            jobs = {
+                "orientation": (
+                    self.orientation or make_orientation_pipeline(),
+                    yaw_degrees,
+                ),
+                "position": (self.position or make_position_pipeline(), xy),
+            }
         for name in ("orientation_", "position_", "pose_"):  # from an earlier fit
             self.__dict__.pop(name, None)
-        if self.pose is not None:
+        self.fit_seconds_ = {}
+        for name, (estimator, target) in jobs.items():
             start = time.perf_counter()
             with _name_bad_inputs(frame):
-                xy = targets[["x", "y"]].to_numpy()
-                pose = np.column_stack([xy, yaw_degrees])
-                self.pose_ = clone(self.pose).fit(frame, pose)
-            self.fit_seconds_["pose"] = time.perf_counter() - start
-            return self
-        orientation = self.orientation or make_orientation_pipeline()
-        position = self.position or make_position_pipeline()
-        start = time.perf_counter()
-        with _name_bad_inputs(frame):
-            self.orientation_ = clone(orientation).fit(frame, yaw_degrees)
-        self.fit_seconds_["orientation"] = time.perf_counter() - start
-        start = time.perf_counter()
-        with _name_bad_inputs(frame):
-            xy = targets[["x", "y"]].to_numpy()
-            self.position_ = clone(position).fit(frame, xy)
-        self.fit_seconds_["position"] = time.perf_counter() - start
+                setattr(self, f"{name}_", clone(estimator).fit(frame, target))
+            self.fit_seconds_[name] = time.perf_counter() - start
         return self
 
     @property

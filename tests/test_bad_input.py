@@ -2041,8 +2041,7 @@ def test_lstm_orientation_regressor_on_malformed_rows(
         assert_finite(out, "LSTMOrientationRegressor.predict")
 
 
-# Token rows given to the translator (ids >= 2**63 as floats, and text, are
-# left to the xfail tests at the end: reported, not fixed here).
+# Token rows given to the translator.
 TOKEN_DEFECTS = {
     "none": None,
     "float_ids": None,  # floats with integral values are ids
@@ -2052,7 +2051,9 @@ TOKEN_DEFECTS = {
     "fraction": ["Non-integer values"],
     "nan": ["X contains NaN"],
     "inf": ["X contains inf"],
-    "huge_ids": ["n_input_words="],  # a vocabulary too large to allocate
+    "huge_ids": ["Too large"],  # beyond any vocabulary (>= 2**31)
+    "huge_float_ids": ["Too large"],  # beyond int64: no wrap to negative ids
+    "text": ["non-numeric", "as text"],
     "no_columns": ["0 feature(s)"],
 }
 POSITION_DEFECTS = {
@@ -2085,12 +2086,12 @@ def _tokens(kind: str, ids: np.ndarray) -> np.ndarray:
         return ids[:, :0]
     if kind == "bool":
         return ids > 9
-    X = (
-        ids.astype(np.float64)
-        if kind in ("float_ids", "fraction", "nan", "inf")
-        else ids
-    )
-    X = X.copy()
+    if kind == "text":
+        X = ids.astype(object)
+        X[n // 2, width - 1] = "far"
+        return X
+    floats = ("float_ids", "fraction", "nan", "inf", "huge_float_ids")
+    X = (ids.astype(np.float64) if kind in floats else ids).copy()
     value = {
         "large_ids": 10**5,
         "negative": -1,
@@ -2098,6 +2099,7 @@ def _tokens(kind: str, ids: np.ndarray) -> np.ndarray:
         "nan": np.nan,
         "inf": np.inf,
         "huge_ids": 10**12,
+        "huge_float_ids": 2.0**63,
     }.get(kind)
     if value is not None:
         X[n // 2, width - 1] = value
