@@ -61,13 +61,11 @@ VARIANTS = {
 
 def joint_model(variant: dict, epochs: int, seed: int) -> OdometryRelative:
     params = {f"model__estimator__{k}": v for k, v in variant.items()}
-    pipe = make_pose_pipeline(
+    return make_pose_pipeline(
+        relative=True,
         model__estimator__max_epochs=epochs,
         model__estimator__random_state=seed,
         **params,
-    )
-    return OdometryRelative(
-        pipe, base=("odom.x", "odom.y", "odom.yaw"), angular=[None, None, "degrees"]
     )
 
 

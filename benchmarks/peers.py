@@ -34,8 +34,7 @@ from seq2seq_pose import OdometryRelative, PoseFusion, metrics
 from seq2seq_pose._filters import median_slope_filter
 from seq2seq_pose._fusion import compose, se2_increments
 from seq2seq_pose.exceptions import DataWarning
-from seq2seq_pose.experiment import pipeline_stages
-from seq2seq_pose.pipelines import make_pose_pipeline
+from seq2seq_pose.experiment import make_joint_pipeline, pipeline_stages
 
 
 @dataclass
@@ -336,21 +335,15 @@ def calibrated_odometry(split, cache):
 
 
 def _joint_network(split, epochs: int):
-    """The joint pose network (x, y, yaw words) behind a front end, learning
-    the correction to the odometry pose, with the data set's beams and
-    features (those of its thesis position pipeline)."""
-    thesis = split.make_model().position.get_params()
-    pipe = make_pose_pipeline(
-        decimate__steps=thesis["decimate__steps"],
-        select__features=thesis["select__features"],
-        model__estimator__random_state=split.settings.seed,
-        model__estimator__front_end_stride=JOINT["front_end_stride"],
-        model__estimator__max_epochs=epochs,
-        # corrections beyond any clip: the words are those of the training span
-        model__estimator__target_clip=None,
-    )
-    return OdometryRelative(
-        pipe, base=("odom.x", "odom.y", "odom.yaw"), angular=[None, None, "degrees"]
+    """The demo's joint pose network (x, y, yaw words behind a front end,
+    relative to the odometry) on the data set's beams and features."""
+    prefix = "estimator__model__estimator__"
+    return make_joint_pipeline(split.make_model()).set_params(
+        **{
+            f"{prefix}random_state": split.settings.seed,
+            f"{prefix}front_end_stride": JOINT["front_end_stride"],
+            f"{prefix}max_epochs": epochs,
+        }
     )
 
 

@@ -38,7 +38,6 @@ import pandas as pd
 
 from seq2seq_pose import (
     DataWarning,
-    OdometryRelative,
     PoseFusion,
     PoseModel,
     QuatToYaw,
@@ -68,20 +67,17 @@ test = make_monarch_run(DURATIONS[1], trajectory="test", random_state=1)
 # ----------------------
 # :func:`~seq2seq_pose.pipelines.make_pose_pipeline` is the thesis's position
 # pipeline whose translator decodes three words per row; ``front_end_stride``
-# adds the learned front end. :class:`~seq2seq_pose.OdometryRelative` makes it
-# learn ``pose - odometry`` (yaw wrapped); ``target_clip=None`` keeps every
-# training word, so any correction is decodable. One
+# adds the learned front end. ``relative=True`` wraps it in
+# :class:`~seq2seq_pose.OdometryRelative`, so that it learns
+# ``pose - odometry`` (yaw wrapped), with every training word kept
+# (``target_clip=None``): any correction is decodable. One
 # :class:`~seq2seq_pose.PoseModel` takes it as ``pose``: as in the thesis,
 # its targets are the wheel odometry of the encoders.
-joint = OdometryRelative(
-    make_pose_pipeline(
-        **{f"model__estimator__{k}": v for k, v in NETWORK.items()},
-        model__estimator__front_end_stride=8,
-        model__estimator__target_clip=None,
-        model__estimator__random_state=0,
-    ),
-    base=("odom.x", "odom.y", "odom.yaw"),
-    angular=[None, None, "degrees"],
+joint = make_pose_pipeline(
+    relative=True,
+    **{f"model__estimator__{k}": v for k, v in NETWORK.items()},
+    model__estimator__front_end_stride=8,
+    model__estimator__random_state=0,
 )
 model = PoseModel(pose=joint).fit(train)
 print(f"training: {model.fit_seconds_['pose']:.1f} s")

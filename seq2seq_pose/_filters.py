@@ -165,15 +165,9 @@ def _max_slopes(max_slope, n_columns: int) -> np.ndarray:
     return slopes
 
 
-def _check_groups(groups, n_samples: int) -> np.ndarray | None:
-    """Integer codes of the group labels: a row of no recording (a missing
-    label) has no neighbours to be filtered with, so it is an error."""
-    return group_codes(groups, n_samples)
-
-
 def _per_group(func, y: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
     """Apply ``func`` to each group's rows as one sequence (all rows if None);
-    ``groups`` are the codes of :func:`_check_groups`."""
+    ``groups`` are the codes of :func:`~seq2seq_pose._validation.group_codes`."""
     if groups is None:
         return func(y)
     out = None
@@ -307,7 +301,7 @@ def rolling_median(
     arr, flat = _as_signal(y)
     window = _check_window(window, "window")
     periods = _periods(angular, arr.shape[1])
-    groups = _check_groups(groups, len(arr))
+    groups = group_codes(groups, len(arr))
     out = _per_group(
         lambda s: _wrap(_median(_unwrap(s, periods), window, causal), periods),
         arr,
@@ -365,7 +359,7 @@ def slope_filter(
         raise ValueError(f"mean must be 'window' or 'inliers', got {mean!r}")
     slopes = _max_slopes(max_slope, arr.shape[1])
     periods = _periods(angular, arr.shape[1])
-    groups = _check_groups(groups, len(arr))
+    groups = group_codes(groups, len(arr))
     out = _per_group(
         lambda s: _wrap(
             _slope(_unwrap(s, periods), window, slopes, mean, causal), periods
@@ -428,7 +422,7 @@ def median_slope_filter(
         )
     slopes = _max_slopes(max_slope, arr.shape[1])
     periods = _periods(angular, arr.shape[1])
-    groups = _check_groups(groups, len(arr))
+    groups = group_codes(groups, len(arr))
 
     def stages(s):
         med = _wrap(_median(_unwrap(s, periods), median_window, causal), periods)

@@ -36,7 +36,6 @@ from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
-from ._validation import group_codes
 from .exceptions import ConfigError, RecordingError, Seq2SeqPoseError
 
 OPTIMIZERS = {
@@ -186,6 +185,18 @@ def name_non_numeric(owner: str, **arrays) -> Iterator[None]:
         raise
 
 
+def refuse_bools(estimator, *names: str) -> None:
+    """An :class:`InvalidParameterError` for a bool among the int parameters
+    ``names``: ``Interval(Integral, ...)`` lets them through (bool is an int)."""
+    for name in names:
+        value = getattr(estimator, name)
+        if isinstance(value, bool):
+            raise InvalidParameterError(
+                f"The {name!r} parameter of {type(estimator).__name__} must be an "
+                f"int >= 1, not a bool. Got {value!r} instead."
+            )
+
+
 def check_finite(X: np.ndarray, feature_names, owner: str) -> None:
     """Raise a :class:`RecordingError` naming the first column with NaN or inf."""
     bad = ~np.isfinite(X)
@@ -202,12 +213,6 @@ def check_finite(X: np.ndarray, feature_names, owner: str) -> None:
         "The network needs finite inputs: fill invalid laser ranges first "
         "(LidarDecimator(fill=...)) or drop those rows."
     )
-
-
-def check_groups(groups, n_rows: int, owner: str) -> np.ndarray | None:
-    """``groups`` as integer codes of ``n_rows`` labels (or None): see
-    :func:`~seq2seq_pose._validation.group_codes`."""
-    return group_codes(groups, n_rows, owner)
 
 
 def window_index(
@@ -416,13 +421,7 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         net_params = self._check_net_params(module_kwargs)
         device = resolve_device(self.device, type(self).__name__)
         owner = type(self).__name__
-        for name in ("max_epochs", "batch_size"):
-            # Interval(Integral, ...) lets bools through (bool is an int).
-            if isinstance(getattr(self, name), bool):
-                raise InvalidParameterError(
-                    f"The {name!r} parameter of {owner} must be an int >= 1, "
-                    f"not a bool. Got {getattr(self, name)!r} instead."
-                )
+        refuse_bools(self, "max_epochs", "batch_size")
         reserved = (*SKORCH_CALLBACKS, *(["progress_bar"] if self.verbose else []))
         callbacks = copy.deepcopy(check_callbacks(self.callbacks, owner, reserved))
         if self.verbose:

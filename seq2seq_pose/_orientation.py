@@ -8,7 +8,7 @@ from numbers import Integral
 import numpy as np
 import torch
 from sklearn.base import _fit_context
-from sklearn.utils._param_validation import Interval, InvalidParameterError, StrOptions
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._modules import StackedLSTM
@@ -17,11 +17,12 @@ from ._net import (
     RowDataset,
     as_tensor,
     check_finite,
-    check_groups,
     check_positive_ints,
     name_non_numeric,
+    refuse_bools,
     window_index,
 )
+from ._validation import group_codes
 
 
 class LSTMOrientationRegressor(NeuralRegressor):
@@ -180,11 +181,7 @@ default="adam"
         """
         name = type(self).__name__
         hidden_sizes = check_positive_ints(self.hidden_sizes, "hidden_sizes", name)
-        if isinstance(self.window, bool):  # an Integral to the constraints
-            raise InvalidParameterError(
-                f"The 'window' parameter of {name} must be an int >= 1, not a "
-                f"bool. Got {self.window!r} instead."
-            )
+        refuse_bools(self, "window")
         with name_non_numeric(name, X=X, y=y):
             X, y = validate_data(
                 self, X, y, dtype=np.float32, ensure_all_finite=False, y_numeric=True
@@ -196,7 +193,7 @@ default="adam"
                 f"{name}.fit needs at least window={self.window} rows (time "
                 f"steps) to build one full window; got n_samples = {X.shape[0]}"
             )
-        groups = check_groups(groups, X.shape[0], name)
+        groups = group_codes(groups, X.shape[0], name)
         targets = self._encode_target(y)
         limit = np.finfo(np.float32).max
         scaling = (y, targets, [self.y_mean_, self.y_scale_])
@@ -249,7 +246,7 @@ default="adam"
                 self, X, reset=False, dtype=np.float32, ensure_all_finite=False
             )
         self._check_X(X)
-        groups = check_groups(groups, X.shape[0], type(self).__name__)
+        groups = group_codes(groups, X.shape[0], type(self).__name__)
         rows = as_tensor(X, torch.float32)
         index = torch.from_numpy(window_index(X.shape[0], self.window, groups))
         out = self._predict_rows(

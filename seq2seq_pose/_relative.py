@@ -125,10 +125,20 @@ class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
         out = self._wrap(residual + base)
         return out.ravel() if self.n_outputs_ == 1 else out
 
+    def add_odometry(self, residual, X) -> np.ndarray:
+        """``residual`` (the estimator's output on the rows of ``X``) plus the
+        odometry of ``X``, wrapped where ``angular`` says: the pose.
+
+        What :meth:`predict` returns for the estimator's own output; a caller
+        running the estimator itself (e.g. row by row, online) finishes with
+        it.
+        """
+        check_is_fitted(self)
+        return self._add_base(residual, self._base(X))
+
     def predict(self, X):
         """The estimator's residual plus the odometry of ``X``."""
-        check_is_fitted(self)
-        return self._add_base(self.estimator_.predict(X), self._base(X))
+        return self.add_odometry(self.estimator_.predict(X), X)
 
     def predict_stages(self, X) -> dict[str, np.ndarray]:
         """Per filter stage, when the estimator is a pipeline ending in a

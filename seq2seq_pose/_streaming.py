@@ -95,7 +95,7 @@ class _Branch:
             self.raw.append(out)
             out = np.asarray(self.filter.filter(np.stack(self.raw)))[-1]
         if self.relative is not None:
-            out = self.relative._add_base(out, self.relative._base(row))
+            out = self.relative.add_odometry(out, row)
         return out
 
     def reset(self) -> None:

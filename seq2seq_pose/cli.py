@@ -138,7 +138,6 @@ def _read(path, topics: dict | None = None) -> dict:
 def _model_from_config(config: dict):
     from ._kinematics import MecanumOdometry
     from ._model import PoseModel
-    from ._relative import OdometryRelative
     from ._sync import SyncTopics
     from .pipelines import (
         make_orientation_pipeline,
@@ -153,19 +152,12 @@ def _model_from_config(config: dict):
         "position": make_position_pipeline,
     }
     if config["pose"] is not None:
-        factories = {"pose": make_pose_pipeline}
+        factories = {"pose": make_pose_pipeline}  # its keys include relative
     for name, factory in factories.items():
-        params = {k: v for k, v in config[name].items() if k != "relative"}
         try:
-            pipelines[name] = factory(**steps, **params)
+            pipelines[name] = factory(**steps, **config[name])
         except ValueError as exc:  # sklearn: "Invalid parameter ..."
             raise ConfigError(f"config: [{name}] {exc}") from None
-    if config["pose"] is not None and config["pose"]["relative"]:
-        pipelines["pose"] = OdometryRelative(
-            pipelines["pose"],
-            base=("odom.x", "odom.y", "odom.yaw"),
-            angular=[None, None, "degrees"],
-        )
     try:
         kinematics = MecanumOdometry(**config["kinematics"])
     except TypeError as exc:

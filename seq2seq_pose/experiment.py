@@ -132,7 +132,8 @@ def make_demo_model(
     """
     model = _thesis_model(dataset, fast)
     if joint:
-        return model.set_params(orientation=None, position=None, pose=_joint(model))
+        pose = make_joint_pipeline(model)
+        return model.set_params(orientation=None, position=None, pose=pose)
     if relative:
         model.set_params(
             orientation=OdometryRelative(
@@ -143,20 +144,19 @@ def make_demo_model(
     return model
 
 
-def _joint(thesis: PoseModel) -> OdometryRelative:
-    """The joint pose network on the thesis position pipeline's beams and
-    features, relative to the odometry pose."""
+def make_joint_pipeline(thesis: PoseModel) -> OdometryRelative:
+    """The joint pose network of the demo, relative to the odometry pose, on
+    the beams and features of ``thesis``'s position pipeline (a data set's
+    thesis model, :func:`make_demo_model`), with a front end of 8 tokens per
+    encoder step and the translator's 20 epochs (cheap with the front end)."""
     from .pipelines import make_pose_pipeline
 
     params = thesis.position.get_params()
-    keep = ("decimate__steps", "select__features")  # 20 epochs: cheap here
-    pipe = make_pose_pipeline(
-        **{key: params[key] for key in keep},
+    return make_pose_pipeline(
+        relative=True,
+        decimate__steps=params["decimate__steps"],
+        select__features=params["select__features"],
         model__estimator__front_end_stride=8,
-        model__estimator__target_clip=None,
-    )
-    return OdometryRelative(
-        pipe, base=("odom.x", "odom.y", "odom.yaw"), angular=[None, None, "degrees"]
     )
 
 

@@ -49,6 +49,7 @@ from ._lidar import LidarDecimator
 from ._orientation import LSTMOrientationRegressor
 from ._position import Seq2SeqPositionTranslator
 from ._quaternion import QuatToYaw
+from ._relative import OdometryRelative
 from ._tokenizer import CmTokenizer
 from ._validation import column, require_columns
 from .exceptions import RecordingError
@@ -145,7 +146,7 @@ def make_position_pipeline(**params) -> Pipeline:
     return pipeline.set_output(transform="pandas").set_params(**params)
 
 
-def make_pose_pipeline(**params) -> Pipeline:
+def make_pose_pipeline(*, relative: bool = False, **params):
     """One sequence-to-sequence network for the whole pose ``x, y, yaw``.
 
     The joint pose model the thesis names as future work (§5.2): the
@@ -158,14 +159,20 @@ def make_pose_pipeline(**params) -> Pipeline:
 
     Parameters
     ----------
+    relative : bool, default=False
+        Learn the correction to the odometry pose instead of the pose: the
+        pipeline wrapped in :class:`~seq2seq_pose.OdometryRelative` (base
+        ``odom.x, odom.y, odom.yaw``, the yaw wrapped), with unclipped target
+        words (``target_clip=None``: the training corrections, so no size
+        limit). Its parameters are then ``estimator__...``.
     **params
-        Passed to ``Pipeline.set_params``, e.g.
+        Passed to the pipeline's ``set_params``, e.g.
         ``model__estimator__front_end_stride=8`` (a learned front end: 8×
         fewer encoder steps).
 
     Returns
     -------
-    pipeline : sklearn.pipeline.Pipeline
+    pipeline : sklearn.pipeline.Pipeline or OdometryRelative
         Unfitted; fit it on a synchronized frame and :func:`pose_target` of
         it. ``predict`` returns ``(n, 3)``: x, y in metres, yaw in degrees.
 
@@ -176,13 +183,20 @@ def make_pose_pipeline(**params) -> Pipeline:
     (100, 100, 1)
     >>> pipe.named_steps["model"].angular
     [None, None, 'degrees']
+    >>> make_pose_pipeline(relative=True).base
+    ('odom.x', 'odom.y', 'odom.yaw')
     """
     pipeline = make_position_pipeline(
         model__estimator__target_scale=(100, 100, 1),
         model__max_slope=[0.1, 0.1, np.inf],
         model__angular=[None, None, "degrees"],
     )
-    return pipeline.set_params(**params)
+    if not relative:
+        return pipeline.set_params(**params)
+    pipeline.set_params(**{"model__estimator__target_clip": None, **params})
+    return OdometryRelative(
+        pipeline, base=("odom.x", "odom.y", "odom.yaw"), angular=[None, None, "degrees"]
+    )
 
 
 def _target_columns(frame, columns: list[str], where: str) -> np.ndarray:

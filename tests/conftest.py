@@ -129,18 +129,13 @@ def toy_recording():
 def tiny_joint(**params):
     """The joint pose network (x, y, yaw), tiny and relative to the odometry;
     ``params`` set its pipeline."""
-    from seq2seq_pose import OdometryRelative
     from seq2seq_pose.pipelines import make_pose_pipeline
 
-    pipe = make_pose_pipeline(
+    return make_pose_pipeline(
+        relative=True,
         model__estimator__max_epochs=1,
         model__estimator__hidden_size=8,
         model__estimator__embedding_dim=4,
         model__estimator__front_end_stride=8,
-        model__estimator__target_clip=None,
-    )
-    return OdometryRelative(
-        pipe.set_params(**params),
-        base=("odom.x", "odom.y", "odom.yaw"),
-        angular=[None, None, "degrees"],
+        **params,
     )

@@ -196,3 +196,14 @@ def test_target_helpers_name_what_is_wrong(train):
         position_target(bad)
     with pytest.raises(RecordingError, match="DataFrame"):
         position_target(train.to_numpy())
+
+
+def test_relative_pose_pipeline_learns_the_correction_to_the_odometry():
+    pipe = make_pose_pipeline(relative=True, model__estimator__front_end_stride=8)
+    assert pipe.base == ("odom.x", "odom.y", "odom.yaw")
+    assert pipe.angular == [None, None, "degrees"]
+    translator = pipe.estimator.named_steps["model"].estimator
+    assert (translator.front_end_stride, translator.target_clip) == (8, None)
+    # a clip given by the caller wins over the relative default
+    pipe = make_pose_pipeline(relative=True, model__estimator__target_clip=500)
+    assert pipe.estimator.named_steps["model"].estimator.target_clip == 500

@@ -42,6 +42,16 @@ def test_learns_the_residual_exactly():
     np.testing.assert_allclose(model.estimator_.predict(X), y - X[["odom.x", "odom.y"]])
 
 
+def test_add_odometry_finishes_the_estimators_own_output():
+    X, _ = frame()
+    y = np.column_stack([X["odom.x"] + 0.3 * X["f"], X["odom.y"] - 0.1])
+    model = OdometryRelative(LinearRegression()).fit(X, y)
+    residual = model.estimator_.predict(X.iloc[:7])
+    np.testing.assert_array_equal(
+        model.add_odometry(residual, X.iloc[:7]), model.predict(X.iloc[:7])
+    )
+
+
 def test_yaw_from_the_quaternion_wraps_in_degrees():
     X, yaw = frame()
     truth = np.degrees(yaw) + 5.0  # crosses +180 near the end
