@@ -43,7 +43,7 @@ __getattr__, __dir__, __all__ = attach(
         "save_model": ".persistence",
         "load_model": ".persistence",
     },
-    submodules=("datasets", "io", "metrics", "pipelines"),
+    submodules=("datasets", "geometry", "io", "metrics", "pipelines"),
     eager=(
         "__version__",
         "ConfigError",

@@ -4,42 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .geometry import angle_difference, wrap_angle
 
-def wrap_angle(angle, degrees: bool = False):
-    """Wrap angles into (-pi, pi] (or (-180, 180] with ``degrees=True``).
-
-    Examples
-    --------
-    >>> wrap_angle([np.pi, -np.pi, 3 * np.pi / 2]).round(4).tolist()
-    [3.1416, 3.1416, -1.5708]
-    >>> wrap_angle(190.0, degrees=True)
-    -170.0
-    """
-    half = 180.0 if degrees else np.pi
-    a = np.asarray(angle, dtype=np.float64)
-    wrapped = half - np.mod(half - a, 2 * half)
-    return wrapped if wrapped.ndim else float(wrapped)
-
-
-def angle_difference(a, b, degrees: bool = False):
-    """Signed smallest difference ``a - b``, wrapped into (-pi, pi].
-
-    Examples
-    --------
-    >>> angle_difference(179.0, -179.0, degrees=True)
-    -2.0
-    >>> bool(np.isfinite(angle_difference(1e308, -1e308)))  # no overflow
-    True
-    """
-    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
-    with np.errstate(over="ignore"):
-        d = a - b
-    # Finite angles whose difference overflows (beyond ~9e307): the same
-    # difference modulo a turn, from the wrapped angles.
-    over = np.isinf(d) & np.isfinite(a) & np.isfinite(b)
-    if over.any():
-        d = np.where(over, wrap_angle(a, degrees) - wrap_angle(b, degrees), d)
-    return wrap_angle(d, degrees)
+__all__ = ["angle_difference", "quat_to_yaw", "wrap_angle", "yaw_to_quat"]
 
 
 def quat_to_yaw(qx, qy, qz, qw):
