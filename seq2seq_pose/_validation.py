@@ -13,12 +13,12 @@ that counts them.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterable, Mapping
 
 import numpy as np
 import pandas as pd
 
+from ._warnings import warn
 from .exceptions import DataWarning, RecordingError
 
 STAMP = "stamp"
@@ -221,20 +221,18 @@ def check_topic_frame(frame, topic: str) -> pd.DataFrame:
     if np.any(np.diff(stamps) < 0):
         order = np.argsort(stamps, kind="stable")
         n_back = int(np.sum(np.diff(stamps) < 0))
-        warnings.warn(
+        warn(
             f"topic {topic!r}: stamps go backwards at {n_back} place(s); "
             "messages sorted by stamp",
             DataWarning,
-            stacklevel=3,
         )
         stamps = stamps[order]
     duplicated = np.concatenate([[False], np.diff(stamps) == 0])
     if duplicated.any():
-        warnings.warn(
+        warn(
             f"topic {topic!r}: {int(duplicated.sum())} duplicated stamp(s); "
             "kept the first message of each",
             DataWarning,
-            stacklevel=3,
         )
     if not (changed or order is not None or duplicated.any()):
         return frame

@@ -1,5 +1,6 @@
-"""Datasets: the thesis robot simulator and real recordings shipped with the
-package (Intel Research Lab, OptiOdom), all returned as recordings.
+"""Datasets: the thesis robot simulator, real recordings shipped with the
+package (Intel Research Lab, MIT CSAIL, OptiOdom) and any Freiburg-benchmark
+style recording (:func:`load_freiburg`), all returned as recordings.
 
 Examples
 --------
@@ -17,6 +18,8 @@ __getattr__, __dir__, __all__ = attach(
         "Room": "._room",
         "thesis_room": "._room",
         "load_intel_lab": "._intel",
+        "load_freiburg": "._freiburg",
+        "load_mit_csail": "._freiburg",
         "load_optiodom_square": "._optiodom",
         "split_recording": "._split",
     },

@@ -27,10 +27,48 @@ from pathlib import Path
 import numpy as np
 
 from .._validation import check_recording
+from .._warnings import warn
 from ..exceptions import ReaderError, RecordingError
 from ._frames import laser_frame, planar_odom_frame, pose_frame, reader_error
 
 _GZIP_MAGIC = b"\x1f\x8b"
+# Printed stamps are unusable when more than this share of the lines repeat
+# the stamp of the line before (too few digits printed to tell them apart).
+_REPEATED_SHARE = 0.25
+ORDER_STEP = 1e-6  # s between lines stamped by file order
+
+
+def usable_stamps(stamps) -> bool:
+    """Whether printed stamps can order a log's lines (few exact repeats).
+
+    A log printed with too few digits (``1.13486e+09`` for every line)
+    repeats most stamps; a log with a usable clock repeats few or none.
+
+    Examples
+    --------
+    >>> usable_stamps([0.0, 0.1, 0.1, 0.2, 0.3]), usable_stamps([1e9, 1e9, 1e9])
+    (True, False)
+    """
+    stamps = np.asarray(stamps, np.float64)
+    if len(stamps) < 2:
+        return True
+    return bool(np.mean(np.diff(stamps) == 0) <= _REPEATED_SHARE)
+
+
+def _file_order(stamps, topic: str) -> tuple[np.ndarray, bool]:
+    """The printed stamps, or, if unusable, file-order stamps (with a warning)."""
+    stamps = np.asarray(stamps, np.float64)
+    if usable_stamps(stamps):
+        return stamps, False
+    n_distinct = len(np.unique(stamps))
+    warn(
+        f"topic {topic!r}: {len(stamps)} lines print only {n_distinct} distinct "
+        f"stamp(s) (e.g. {stamps[0]:.6g}), too few digits to order them; kept "
+        f"every line in file order, stamped {stamps[0]:.6g} s + "
+        f"{ORDER_STEP:g} s per line (pair them by content, e.g. "
+        "seq2seq_pose.io.match_scans, not by stamp)"
+    )
+    return stamps[0] + ORDER_STEP * np.arange(len(stamps)), True
 
 
 class _Laser:
@@ -275,24 +313,28 @@ def _recording(log: _Log, laser_poses, fov, range_min, range_max) -> dict:
             "range_min": range_min,
             "range_max": range_max,
         }
-        frame = laser_frame(
-            laser.stamps, np.array(laser.ranges).reshape(-1, n), geometry
-        )
+        stamps, ordered = _file_order(laser.stamps, names[kind])
+        frame = laser_frame(stamps, np.array(laser.ranges).reshape(-1, n), geometry)
         frame.attrs["carmen_params"] = dict(log.params)
+        if ordered:
+            frame.attrs["stamps"] = "file order"
         recording[names[kind]] = frame
         if laser_poses:
-            recording[f"{names[kind]}_pose"] = pose_frame(laser.stamps, laser.poses)
+            recording[f"{names[kind]}_pose"] = pose_frame(stamps, laser.poses)
     if log.odom:
         t, x, y, theta, tv, rv = np.array(log.odom).T
+        t, _ = _file_order(t, "odom")
         recording["odom"] = planar_odom_frame(t, x, y, theta, vx=tv, wz=rv)
     else:
         front = next((la for la in (flaser, robot, rlaser) if la.stamps), None)
         if front is not None:
             x, y, theta = np.array(front.odom).T
-            recording["odom"] = planar_odom_frame(front.stamps, x, y, theta)
+            t, _ = _file_order(front.stamps, "odom")
+            recording["odom"] = planar_odom_frame(t, x, y, theta)
     if log.truepos:
         truth = np.array(log.truepos)
-        recording["ground_truth"] = pose_frame(truth[:, 0], truth[:, 1:])
+        t, _ = _file_order(truth[:, 0], "ground_truth")
+        recording["ground_truth"] = pose_frame(t, truth[:, 1:])
     if not recording:
         raise ReaderError(
             "no FLASER, RLASER, ROBOTLASER1 or ODOM lines: not a CARMEN log?"

@@ -31,6 +31,49 @@ def _planar(frame, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return frame[STAMP].to_numpy(np.float64), xy, yaw
 
 
+def pose_frame_of(frame, name: str = "poses") -> pd.DataFrame:
+    """A frame of planar poses ``stamp, x, y, yaw`` from any pose-like frame.
+
+    Accepts what the toolkit produces and reads: a pose frame (``stamp, x, y,
+    yaw``, e.g. a ground-truth or ``PoseStamped`` topic, ``predict`` output,
+    :func:`read_tum`) or an ``Odometry`` frame (``x, y`` and the quaternion
+    ``qx, qy, qz, qw``, no ``yaw``): yaw comes from the quaternion (eq. 3.1).
+    Other columns are dropped.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        With ``stamp, x, y`` and ``yaw`` or ``qx, qy, qz, qw``.
+    name : str, default="poses"
+        Used in error messages (the topic or file).
+
+    Returns
+    -------
+    poses : pandas.DataFrame
+        Float64 ``stamp, x, y, yaw`` (yaw in radians, wrapped into (-pi, pi]),
+        stamps strictly increasing (the stamp policy of the data model).
+
+    Raises
+    ------
+    RecordingError
+        No ``stamp``, ``x`` or ``y``; neither ``yaw`` nor a full quaternion;
+        non-finite poses.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> odom = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0], "y": 0.0,
+    ...                      "qx": 0.0, "qy": 0.0, "qz": [0.0, 1.0],
+    ...                      "qw": [1.0, 0.0]})
+    >>> pose_frame_of(odom, "odom").round(4)
+       stamp    x    y     yaw
+    0    0.0  0.0  0.0  0.0000
+    1    1.0  1.0  0.0  3.1416
+    """
+    stamps, xy, yaw = _planar(frame, name)
+    return pose_frame(stamps, np.column_stack([xy, wrap_angle(yaw)]))
+
+
 def _relative(xy_a, yaw_a, xy_b, yaw_b):
     """Pose b in the frame of pose a (yaw difference unwrapped)."""
     d = xy_b - xy_a
