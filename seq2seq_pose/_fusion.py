@@ -138,6 +138,7 @@ from sklearn.utils._param_validation import (
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import angle_difference, wrap_angle
+from ._warnings import external_stacklevel
 from .exceptions import DataWarning, RecordingError
 
 __all__ = ["FusionResult", "PoseFusion", "compose", "se2_increments"]
@@ -1032,7 +1033,7 @@ class PoseFusion(BaseEstimator):
                 f"{late[0][0]}, {late[0][1]} row(s)); pass initial_pose, or use "
                 "mode='smooth' to fill them from the odometry",
                 DataWarning,
-                stacklevel=3,
+                stacklevel=external_stacklevel(),
             )
         return result
 

@@ -36,6 +36,7 @@ from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
+from ._warnings import external_stacklevel
 from .exceptions import ConfigError, RecordingError, Seq2SeqPoseError
 
 OPTIMIZERS = {
@@ -632,7 +633,7 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
                 f"{type(self).__name__} was saved with device={device!r}, which "
                 "this machine lacks; its network is loaded on the CPU",
                 DeviceWarning,
-                stacklevel=2,
+                stacklevel=external_stacklevel(),
             )
             device = "cpu"
         saved_device, self.device = self.device, device

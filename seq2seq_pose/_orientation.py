@@ -23,6 +23,7 @@ from ._net import (
     window_index,
 )
 from ._validation import group_codes
+from ._warnings import external_stacklevel
 
 
 class LSTMOrientationRegressor(NeuralRegressor):
@@ -211,7 +212,7 @@ default="adam"
                 "last LSTM layer of 1 unit the (sin, cos) outputs lie on a line "
                 "and cannot cover the circle; use e.g. hidden_sizes=(11, 5, 2)",
                 UserWarning,
-                stacklevel=2,
+                stacklevel=external_stacklevel(),
             )
         dataset = RowDataset(
             as_tensor(X, torch.float32),

@@ -20,6 +20,7 @@ from ._net import (
     name_non_numeric,
 )
 from ._tokenizer import END_ID, N_SPECIAL, START_ID, UNK_ID, CmTokenizer
+from ._warnings import external_stacklevel
 from .exceptions import DataWarning, RecordingError
 
 MAX_TOKEN_ID = 2**31
@@ -380,7 +381,7 @@ default="adam"
                 f"{tokenizer.n_clipped_.tolist()}; raise target_clip (e.g. 3000 "
                 "for ±30 m)",
                 DataWarning,
-                stacklevel=3,
+                stacklevel=external_stacklevel(),
             )
         self.target_tokenizer_ = tokenizer
         self.n_target_words_ = len(tokenizer.words_)

@@ -36,6 +36,7 @@ from ._angles import wrap_angle
 from ._filters import MedianSlopeFilter
 from ._relative import OdometryRelative
 from ._validation import LASER_ATTRS
+from ._warnings import external_stacklevel
 from .exceptions import ConfigError, DataWarning, RecordingError
 
 
@@ -355,7 +356,7 @@ class StreamingPoseEstimator:
                 f"stamp {stamp} not after its last one ({last[0]}); "
                 f"{self.n_dropped_[topic]} dropped on this topic so far",
                 DataWarning,
-                stacklevel=2,
+                stacklevel=external_stacklevel(),
             )
             return None
         self._latest[topic] = (stamp, values)
@@ -403,7 +404,7 @@ class StreamingPoseEstimator:
                     "warnings of the pipelines are only counted, in "
                     "n_data_warnings_)",
                     DataWarning,
-                    stacklevel=4,
+                    stacklevel=external_stacklevel(),
                 )
 
     def _row(self, stamp: float) -> pd.DataFrame:

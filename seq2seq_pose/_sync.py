@@ -43,6 +43,7 @@ from ._validation import (
     is_range_field,
     laser_geometry,
 )
+from ._warnings import external_stacklevel
 from .exceptions import DataWarning, RecordingError
 
 METHODS = ("next", "previous", "nearest", "linear")
@@ -571,7 +572,7 @@ class SyncTopics(TransformerMixin, BaseEstimator):
                 f"topic(s) {gaps} (of {n_reference} rows): their messages are more "
                 f"than tolerance={self.tolerance} s away (gaps in the recording)",
                 DataWarning,
-                stacklevel=3,
+                stacklevel=external_stacklevel(),
             )
 
     def get_feature_names_out(self, input_features=None):

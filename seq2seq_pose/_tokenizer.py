@@ -40,6 +40,7 @@ from sklearn.utils._param_validation import (
 )
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from ._warnings import external_stacklevel
 from .exceptions import DataWarning, RecordingError
 
 PAD_ID = 0
@@ -300,7 +301,7 @@ class CmTokenizer(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         check_is_fitted(self)
         X = self._check_X(X, reset=False)
         words, n_clipped = self._words(X)
-        self._warn_clipped(n_clipped, "transform", stacklevel=4)
+        self._warn_clipped(n_clipped, "transform")
         ids = self._ids(words)
         self._warn_unknown(ids == UNK_ID)
         return ids
@@ -349,7 +350,7 @@ class CmTokenizer(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
             [_valid_clip(c) for c in _per_column(self.clip, names, "clip")], np.float64
         )
         words, self.n_clipped_ = self._words(X)
-        self._warn_clipped(self.n_clipped_, "fit", stacklevel=5)
+        self._warn_clipped(self.n_clipped_, "fit")
         numeric = np.unique(words)
         self.words_ = np.array([*SPECIAL_WORDS, *numeric.tolist()], dtype=object)
         self.vocabulary_ = {w: i for i, w in enumerate(self.words_.tolist())}
@@ -391,7 +392,7 @@ class CmTokenizer(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         known = numeric[pos] == words
         return np.where(known, pos + N_SPECIAL, UNK_ID).astype(np.int64)
 
-    def _warn_clipped(self, n_clipped: np.ndarray, where: str, stacklevel: int) -> None:
+    def _warn_clipped(self, n_clipped: np.ndarray, where: str) -> None:
         if not n_clipped.any():
             return
         names = self._names()
@@ -405,7 +406,7 @@ class CmTokenizer(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
             f"CmTokenizer.{where}: clipped {int(n_clipped.sum())} value(s) to "
             f"±clip: {', '.join(parts[:8])}{more}",
             DataWarning,
-            stacklevel=stacklevel,
+            stacklevel=external_stacklevel(),
         )
 
     def _warn_unknown(self, unknown: np.ndarray) -> None:
@@ -418,7 +419,7 @@ class CmTokenizer(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
             f"CmTokenizer.transform: {int(counts.sum())} value(s) not in the "
             f"vocabulary mapped to UNK_ID={UNK_ID}, by column: {cols}",
             DataWarning,
-            stacklevel=4,
+            stacklevel=external_stacklevel(),
         )
 
     def __sklearn_tags__(self):

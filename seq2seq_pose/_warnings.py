@@ -6,6 +6,8 @@ import os
 import sys
 import warnings
 
+import numpy as np
+
 from .exceptions import DataWarning
 
 _PACKAGE = os.path.dirname(os.path.abspath(__file__)) + os.sep
@@ -50,3 +52,79 @@ def warn(message: str, category: type[Warning] = DataWarning) -> None:
         frame = frame.f_back
         level += 1
     warnings.warn(message, category, stacklevel=level)
+
+
+def _spread(values, circular: bool) -> float:
+    values = np.asarray(values, np.float64)
+    values = values[np.isfinite(values)]
+    if values.size < 2:
+        return 0.0
+    if circular:  # circular standard deviation (radians)
+        r = min(1.0, float(np.abs(np.mean(np.exp(1j * values)))))
+        return float(np.sqrt(-2.0 * np.log(r))) if r > 0 else float("inf")
+    return float(np.std(values))
+
+
+def warn_if_constant(
+    predicted, reference, *, what: str = "the training data", share: float = 0.05
+) -> bool:
+    """Warn (:class:`~seq2seq_pose.DataWarning`) when predictions barely move.
+
+    The thesis networks, trained briefly, may answer (almost) the same pose
+    for every row; the error figures alone do not say so. For each of ``x``,
+    ``y`` (m) and ``yaw`` (rad, circular spread) present in both frames, the
+    spread of the predictions is compared with that of ``reference`` (the
+    targets): below ``share`` of it, the predictions count as constant.
+
+    Parameters
+    ----------
+    predicted, reference : pandas.DataFrame
+        Poses ``x, y, yaw`` (other columns ignored), e.g. ``model.predict(run)``
+        and the ground truth at the same stamps.
+    what : str, default="the training data"
+        Named in the message.
+    share : float, default=0.05
+        Spread of the predictions below ``share`` times that of the targets
+        counts as constant.
+
+    Returns
+    -------
+    bool
+        Whether it warned.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> import pandas as pd
+    >>> truth = pd.DataFrame({"x": [0.0, 1.0, 2.0], "y": 0.0, "yaw": 0.0})
+    >>> flat = pd.DataFrame({"x": [1.0, 1.0, 1.0], "y": 0.0, "yaw": 0.0})
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     warn_if_constant(flat, truth)
+    True
+    >>> print(caught[0].message)  # doctest: +ELLIPSIS
+    predictions on the training data are nearly constant: x spread 0 m ...m)...
+    """
+    flat = []
+    for name, unit, circular in (
+        ("x", "m", False),
+        ("y", "m", False),
+        ("yaw", "rad", True),
+    ):
+        if name not in getattr(predicted, "columns", ()) or name not in getattr(
+            reference, "columns", ()
+        ):
+            continue
+        target = _spread(reference[name], circular)
+        got = _spread(predicted[name], circular)
+        if target > 0 and got < share * target:
+            flat.append(f"{name} spread {got:.4g} {unit} (targets {target:.4g} {unit})")
+    if not flat:
+        return False
+    warn(
+        f"predictions on {what} are nearly constant: {', '.join(flat)}; the "
+        "networks have not learned the motion (too few epochs or too little "
+        "data?): train longer, or use the 'best' preset",
+        DataWarning,
+    )
+    return True

@@ -37,8 +37,9 @@ import pandas as pd
 from sklearn.metrics import get_scorer as _sklearn_get_scorer
 from sklearn.metrics import make_scorer
 
-from ._angles import angle_difference, wrap_angle
+from ._angles import angle_difference, quat_to_yaw, wrap_angle
 from ._validation import require_columns
+from ._warnings import external_stacklevel
 from .exceptions import DataWarning
 
 __all__ = [
@@ -68,8 +69,15 @@ RELATION_COLUMNS = ("t1", "t2", "x", "y", "yaw")
 # --------------------------------------------------------------------------
 # input checks
 # --------------------------------------------------------------------------
+_QUAT = ("qx", "qy", "qz", "qw")
+
+
 def _as_array(values, name: str, poses: bool = True) -> np.ndarray:
     if poses and isinstance(values, pd.DataFrame) and {"x", "y"} <= set(values.columns):
+        if "yaw" not in values.columns and set(_QUAT) <= set(values.columns):
+            # an odometry frame: yaw of its quaternion (eq. 3.1)
+            q = (values[c].to_numpy(np.float64) for c in _QUAT)
+            values = values[["x", "y"]].assign(yaw=quat_to_yaw(*q))
         cols = ["x", "y", "yaw"] if "yaw" in values.columns else ["x", "y"]
         values = values[cols]
     try:
@@ -507,8 +515,8 @@ def _match(
 
 def relation_error(
     stamps,
-    poses,
-    relations,
+    poses=None,
+    relations=None,
     *,
     tolerance: float = 1e-3,
     degrees: bool = False,
@@ -524,10 +532,14 @@ def relation_error(
 
     Parameters
     ----------
-    stamps : array-like of shape (n_poses,)
-        Stamps (s) of the estimated poses, in any order.
-    poses : array-like of shape (n_poses, 3) or DataFrame with x, y, yaw
-        Estimated poses.
+    stamps : array-like of shape (n_poses,), or a DataFrame of poses
+        Stamps (s) of the estimated poses, in any order. A DataFrame with
+        ``stamp, x, y`` and ``yaw`` or ``qx, qy, qz, qw`` (what ``predict``
+        returns, a ground-truth or an ``odom`` frame) gives stamps and poses
+        at once: ``relation_error(frame, relations)``.
+    poses : array-like of shape (n_poses, 3), or DataFrame with x, y and yaw
+        or qx, qy, qz, qw
+        Estimated poses (left out when ``stamps`` is a frame).
     relations : DataFrame with columns t1, t2, x, y, yaw, or array (m, 5)
         As :func:`seq2seq_pose.io.read_relations` returns; yaw in radians.
     tolerance : float, default=1e-3
@@ -558,7 +570,20 @@ def relation_error(
     >>> err = relation_error(stamps, poses, rel)
     >>> round(err.trans_mean, 6), round(err.rot_mean, 6), err.count
     (0.5, 0.1, 1)
+    >>> odom = pd.DataFrame({"stamp": stamps, "x": 0.0, "y": [0.0, 1.0],
+    ...                      "qx": 0.0, "qy": 0.0, "qz": np.sqrt(0.5),
+    ...                      "qw": np.sqrt(0.5)})
+    >>> round(relation_error(odom, rel).trans_mean, 6)
+    0.5
     """
+    if isinstance(stamps, pd.DataFrame) and "stamp" in stamps.columns:
+        if relations is None:
+            poses, relations = stamps, poses
+        stamps = stamps["stamp"]
+    if poses is None or relations is None:
+        raise TypeError(
+            "relation_error needs (stamps, poses, relations) or (frame, relations)"
+        )
     st = _as_array(stamps, "stamps", poses=False)
     if st.ndim != 1:
         raise ValueError(f"stamps must be 1D (n_poses,), got shape {st.shape}")
@@ -596,7 +621,11 @@ def relation_error(
             raise ValueError(
                 f"relation_error: {what}; pass missing='skip' to leave them out"
             )
-        warnings.warn(f"relation_error: {what}; skipped", DataWarning, stacklevel=2)
+        warnings.warn(
+            f"relation_error: {what}; skipped",
+            DataWarning,
+            stacklevel=external_stacklevel(),
+        )
     true = rel[ok][:, 2:]
     if degrees:
         true = np.column_stack([true[:, :2], np.degrees(true[:, 2])])

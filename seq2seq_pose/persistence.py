@@ -40,6 +40,7 @@ import zipfile
 from pathlib import Path
 
 from ._version import __version__
+from ._warnings import external_stacklevel
 from .exceptions import ReaderError
 
 FORMAT = "seq2seq_pose.model"
@@ -237,7 +238,7 @@ def load_model(path, *, trusted: bool = False):
             f"{path} was saved by seq2seq_pose {saved}, this is seq2seq_pose "
             f"{__version__}: the model may not load or predict the same",
             UserWarning,
-            stacklevel=2,
+            stacklevel=external_stacklevel(),
         )
     try:
         found = skops.io.get_untrusted_types(data=payload)

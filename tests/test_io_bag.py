@@ -256,12 +256,32 @@ def _scan(store, i, n_beams, angle_min=-1.0):
     )  # fmt: skip
 
 
-def test_beam_count_change_names_topic_and_message(tmp_path):
+def test_varying_beam_count_is_resampled_to_the_first_geometry(tmp_path):
+    # a driver alternating 21 and 20 beams over the same start angle
     store = _bag._typestore(1)
-    msgs = [_scan(store, i, 5 if i < 3 else 6) for i in range(5)]
+    msgs = [_scan(store, i, 21 - (i % 2)) for i in range(5)]
+    for i, msg in enumerate(msgs):
+        msg.ranges[:] = np.arange(len(msg.ranges), dtype=np.float32) + i
     path = _custom_bag(tmp_path / "beams.bag", "/front/scan", _bag.LASER_SCAN, msgs)
-    with pytest.raises(ReaderError, match=r"'/front/scan', message 3: 6 beams"):
-        read_bag(path)
+    with pytest.warns(DataWarning, match=r"21 beams in 3, 20 beams in 2") as caught:
+        rec = read_bag(path)
+    assert len([w for w in caught if "beam count" in str(w.message)]) == 1
+    scan = rec["front_scan"]
+    assert scan.shape == (5, 22)
+    np.testing.assert_array_equal(scan.iloc[1, 1:21], np.arange(20) + 1.0)
+    assert np.isnan(scan.iloc[1, 21]) and scan.iloc[2, 21] == 22.0
+    assert scan.attrs["angle_increment"] == pytest.approx(0.1)
+
+
+def test_varying_beam_count_with_another_increment_takes_the_nearest_beam(tmp_path):
+    store = _bag._typestore(1)
+    first, other = _scan(store, 0, 5), _scan(store, 1, 9)
+    other.angle_increment = 0.05  # twice as fine: every other beam is ours
+    other.ranges[:] = np.arange(9, dtype=np.float32)
+    path = _custom_bag(tmp_path / "b.bag", "/scan", _bag.LASER_SCAN, [first, other])
+    with pytest.warns(DataWarning, match="5 beams in 1, 9 beams in 1"):
+        scan = read_bag(path)["scan"]
+    assert scan.iloc[1, 1:].tolist() == [0.0, 2.0, 4.0, 6.0, 8.0]
 
 
 def test_geometry_change_warns(tmp_path):

@@ -13,6 +13,7 @@ import os
 import shutil
 import tempfile
 import warnings
+from collections import Counter
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -29,6 +30,7 @@ from .._validation import (
     check_recording,
     range_field,
 )
+from .._warnings import external_stacklevel
 from ..exceptions import DataWarning, ReaderError, RecordingError
 from ._frames import (
     encoder_frame,
@@ -188,6 +190,7 @@ class _LaserScan(_Topic):
         self.ranges: list[np.ndarray] = []
         self.geometry: tuple | None = None
         self.n_changed = 0
+        self.other: dict[int, tuple] = {}  # message -> (angle_min, increment)
 
     def add(self, msg):
         ranges = msg.ranges
@@ -195,15 +198,43 @@ class _LaserScan(_Topic):
         if self.geometry is None:
             self.geometry = geometry
         elif len(ranges) != len(self.ranges[0]):
-            raise self.fail(
-                f"{len(ranges)} beams where the earlier messages have "
-                f"{len(self.ranges[0])}; a laser frame needs one beam count"
-            )
+            self.other[len(self.rows)] = (msg.angle_min, msg.angle_increment)
         elif geometry != self.geometry:
             self.n_changed += 1
         s = msg.header.stamp
         self.rows.append((s.sec, s.nanosec))
         self.ranges.append(ranges)
+
+    def _resampled(self) -> np.ndarray:
+        """Every message on the beams of the first (nearest beam at each angle;
+        NaN where a message has no beam), with one warning naming the counts."""
+        n0 = len(self.ranges[0])
+        angle_min, increment = self.geometry[:2]
+        angles = angle_min + increment * np.arange(n0)
+        out = np.full((len(self.ranges), n0), np.nan)
+        for i, ranges in enumerate(self.ranges):
+            ranges = np.asarray(ranges, np.float64)
+            if i not in self.other:
+                out[i] = ranges
+                continue
+            a_min, inc = self.other[i]
+            if inc > 0 and np.isfinite(inc):
+                index = np.rint((angles - a_min) / inc).astype(np.int64)
+            else:  # no usable geometry: beam by beam
+                index = np.arange(n0)
+            ok = (index >= 0) & (index < len(ranges))
+            out[i, ok] = ranges[index[ok]]
+        counts = Counter(len(r) for r in self.ranges)
+        listing = ", ".join(f"{n} beams in {k}" for n, k in counts.items())
+        warnings.warn(
+            f"topic {self.topic!r}: the beam count varies ({listing} message(s)); "
+            f"resampled every message to the {n0} beams of the first (the nearest "
+            "beam at each of its angles; NaN, read as no return, where a message "
+            "has none)",
+            DataWarning,
+            stacklevel=external_stacklevel(),
+        )
+        return out
 
     def frame(self, ticks_per_rev):
         if self.n_changed:
@@ -211,12 +242,13 @@ class _LaserScan(_Topic):
                 f"topic {self.topic!r}: the scan geometry changes in "
                 f"{self.n_changed} message(s); kept that of the first",
                 DataWarning,
-                stacklevel=4,
+                stacklevel=external_stacklevel(),
             )
         data = np.array(self.rows, dtype=np.float64).reshape(-1, 2)
+        ranges = self._resampled() if self.other else np.stack(self.ranges)
         return laser_frame(
             stamps_from_ns(data[:, 0], data[:, 1]),
-            np.stack(self.ranges),
+            ranges,
             dict(zip(LASER_ATTRS, self.geometry)),
         )
 
@@ -411,7 +443,16 @@ def read_bag(path, topics=None, rename=None, *, ticks_per_rev=TICKS_PER_REV):
     ReaderError
         Missing, empty, truncated or corrupt file; a requested topic missing
         (the message lists the topics the bag has) or of an unsupported type
-        (named); a laser topic whose beam count changes (the message index).
+        (named).
+
+    Warns
+    -----
+    DataWarning
+        A laser topic whose beam count varies (real drivers alternate 180
+        and 181 beams): every message is resampled to the geometry of the
+        first (the nearest beam at each of its angles; NaN, which
+        :class:`~seq2seq_pose.LidarDecimator` reads as no return, where a
+        message has no beam there), with one warning naming the counts.
 
     Examples
     --------

@@ -20,12 +20,21 @@ from ..exceptions import ReaderError
 HEADER = "# timestamp tx ty tz qx qy qz qw"
 
 
+_QUAT = ("qx", "qy", "qz", "qw")
+
+
 def _poses_array(poses, degrees: bool) -> np.ndarray:
     if isinstance(poses, pd.DataFrame):
+        if "yaw" not in poses.columns and set(_QUAT) <= set(poses.columns):
+            # an odometry frame: the yaw of its quaternion (radians)
+            q = (poses[c].to_numpy(np.float64) for c in _QUAT)
+            poses = poses.assign(yaw=quat_to_yaw(*q))
+            degrees = False
         missing = [c for c in ("x", "y", "yaw") if c not in poses.columns]
         if missing:
             raise ValueError(
-                f"write_tum: poses has no column(s) {missing}; expected x, y, yaw"
+                f"write_tum: poses has no column(s) {missing}; expected x, y and "
+                "yaw or qx, qy, qz, qw"
             )
         poses = poses[["x", "y", "yaw"]]
     arr = np.asarray(poses, dtype=np.float64)
@@ -38,18 +47,22 @@ def _poses_array(poses, degrees: bool) -> np.ndarray:
     return arr
 
 
-def write_tum(path, stamps, poses, *, degrees: bool = False) -> None:
+def write_tum(path, stamps, poses=None, *, degrees: bool = False) -> None:
     """Write planar poses as a TUM trajectory file.
 
     Parameters
     ----------
     path : str or os.PathLike
         File to write (overwritten).
-    stamps : array-like of shape (n,)
-        Stamps in seconds, written with 9 decimals.
-    poses : array-like of shape (n, 3) or DataFrame with x, y, yaw
+    stamps : array-like of shape (n,), or a DataFrame of poses
+        Stamps in seconds, written with 9 decimals. A DataFrame with a
+        ``stamp`` column and the pose columns (what ``PoseModel.predict``
+        returns, a ground-truth or an ``odom`` frame) is written whole:
+        ``write_tum(path, frame)``.
+    poses : array-like of shape (n, 3), or DataFrame with x, y and yaw or
+        qx, qy, qz, qw, default=None
         Positions (m) and yaw (radians unless ``degrees``); values written
-        with 9 decimals.
+        with 9 decimals. Left out when ``stamps`` is a frame.
     degrees : bool, default=False
         Yaw given in degrees.
 
@@ -66,7 +79,18 @@ def write_tum(path, stamps, poses, *, degrees: bool = False) -> None:
     >>> path.read_text().splitlines()[2].split()
     ['0.100000000', '0.100000000', '0.000000000', '0.000000000', '0.000000000',
      '0.000000000', '0.707106781', '0.707106781']
+    >>> import pandas as pd
+    >>> write_tum(path, pd.DataFrame({"stamp": [0.0], "x": 1.0, "y": 2.0, "yaw": 0.0}))
+    >>> path.read_text().splitlines()[1].split()[:3]
+    ['0.000000000', '1.000000000', '2.000000000']
     """
+    if poses is None:
+        if not (isinstance(stamps, pd.DataFrame) and "stamp" in stamps.columns):
+            raise ValueError(
+                "write_tum: give stamps and poses, or one DataFrame with stamp, "
+                "x, y and yaw (or qx, qy, qz, qw)"
+            )
+        stamps, poses = stamps["stamp"], stamps
     t = np.asarray(stamps, dtype=np.float64)
     arr = _poses_array(poses, degrees)
     if t.shape != (len(arr),):
