@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ from ._version import __version__
 from .exceptions import ConfigError, ReaderError, Seq2SeqPoseError
 
 MODEL_FORMAT = "seq2seq_pose.PoseModel"
+PRESETS = ("best", "thesis")
 
 
 class CommandError(Seq2SeqPoseError):
@@ -41,7 +43,10 @@ def _build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="reproduce the thesis experiment")
     demo.add_argument("--dataset", choices=("sim", "intel", "optiodom"), default="sim")
     demo.add_argument(
-        "--fast", action="store_true", help="short runs, few epochs (~2 min)"
+        "--fast",
+        action="store_true",
+        help="short runs, few epochs: checks that the pipeline runs, not the "
+        "thesis figures",
     )
     demo.add_argument("--out", default="seq2seq-pose-demo", help="report folder")
     demo.add_argument("--seed", type=int, default=0)
@@ -59,29 +64,108 @@ def _build_parser() -> argparse.ArgumentParser:
         "relative to the odometry)",
     )
 
+    info = sub.add_parser(
+        "info", help="list what a recording holds (topics, counts, rates, lasers)"
+    )
+    info.add_argument("path", help="bag, ROS 2 bag folder, CARMEN log, CSV folder")
+    info.add_argument("--json", help="also write the description as JSON here")
+
     fit = sub.add_parser("fit", help="fit the pose model on a recording")
     fit.add_argument("--bag", required=True, help="recording (bag, CSV, CARMEN)")
+    fit.add_argument(
+        "--ground-truth",
+        help="the training targets: a corrected CARMEN log of the same run "
+        "(matched to the scans by ranges), a TUM file, a CSV of poses "
+        "(stamp, x, y, yaw) or a topic of the recording (PoseStamped, Odometry); "
+        "default: the recording's ground_truth or encoders topic",
+    )
+    _window_options(fit, "train")
+    fit.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    fit.add_argument(
+        "--preset",
+        choices=PRESETS,
+        default="best",
+        help="model configured from the recording when no --config is given: "
+        "'best' (fast, scan matching based) or 'thesis' (the thesis networks, "
+        "slow); default best",
+    )
     fit.add_argument("--config", help="TOML configuration (see docs)")
     fit.add_argument(
         "--model",
         required=True,
-        help="output model file (zip, see seq2seq_pose.save_model)",
+        help="output model file (a zip of the safe format, see "
+        "seq2seq_pose.save_model)",
     )
     fit.add_argument("--quiet", action="store_true", help="no progress bars")
 
     predict = sub.add_parser("predict", help="predict poses of a recording")
-    predict.add_argument("--model", required=True)
-    predict.add_argument("--bag", required=True)
+    predict.add_argument("--model", required=True, help="a file save_model wrote")
+    predict.add_argument("--bag", required=True, help="recording (bag, CSV, CARMEN)")
+    _window_options(predict, "start")
     predict.add_argument("--out", required=True, help="poses file")
-    predict.add_argument("--format", choices=("csv", "tum"), default="csv")
+    predict.add_argument(
+        "--format",
+        choices=("csv", "tum", "kitti"),
+        default="csv",
+        help="csv: stamp, x, y, yaw (m, rad); tum: timestamp tx ty tz qx qy qz "
+        "qw; kitti: 12 numbers of the 3x4 pose matrix a line, no stamps",
+    )
+    predict.add_argument("--quiet", action="store_true", help="no progress bar")
 
     evaluate = sub.add_parser("evaluate", help="score poses against ground truth")
     evaluate.add_argument("--poses", required=True, help="poses (csv or tum)")
-    truth = evaluate.add_mutually_exclusive_group(required=True)
-    truth.add_argument("--ground-truth", help="reference poses (csv or tum)")
-    truth.add_argument("--relations", help="Freiburg benchmark .relations file")
+    evaluate.add_argument(
+        "--ground-truth",
+        help="reference poses: TUM, CSV, or a corrected CARMEN log (with --bag)",
+    )
+    evaluate.add_argument("--relations", help="Freiburg benchmark .relations file")
+    evaluate.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-3,
+        help="largest gap (s) between a relation stamp and the pose used for it "
+        "(default 0.001)",
+    )
+    evaluate.add_argument(
+        "--missing",
+        choices=("skip", "error"),
+        default="skip",
+        help="a relation whose stamps have no pose: left out and counted "
+        "(default), or an error",
+    )
+    evaluate.add_argument(
+        "--baseline",
+        choices=("odometry",),
+        help="also score the recording's raw wheel odometry (needs --bag)",
+    )
+    evaluate.add_argument("--bag", help="the recording, for --baseline odometry")
     evaluate.add_argument("--align", action="store_true", help="SE(2)-align before ATE")
+    evaluate.add_argument("--plot", help="write an aligned trajectory plot (.png)")
+    evaluate.add_argument("--json", help="write the result as JSON")
     return parser
+
+
+def _window_options(parser, kind: str) -> None:
+    """``--train-fraction`` (fit) or ``--start-fraction`` (predict), and
+    ``--start`` / ``--end`` (seconds from the start of the recording)."""
+    if kind == "train":
+        parser.add_argument(
+            "--train-fraction",
+            type=float,
+            help="fit on the first F (0 < F < 1) of the recording's time span",
+        )
+    else:
+        parser.add_argument(
+            "--start-fraction",
+            type=float,
+            help="predict from F (0 < F < 1) of the recording's time span to its end",
+        )
+    parser.add_argument(
+        "--start", type=float, help="window start, s from the recording's first scan"
+    )
+    parser.add_argument(
+        "--end", type=float, help="window end, s from the recording's first scan"
+    )
 
 
 def _writable_folder(path) -> Path:
@@ -135,6 +219,217 @@ def _read(path, topics: dict | None = None) -> dict:
     return renamed
 
 
+# ------------------------------------------------------------------ time windows
+def _lasers(recording: dict) -> list[str]:
+    from ._validation import is_laser_frame
+
+    return [k for k, f in recording.items() if is_laser_frame(f)]
+
+
+def _scan_span(recording: dict, path) -> tuple[float, float]:
+    lasers = _lasers(recording) or [k for k in recording if k != "ground_truth"]
+    if not lasers:
+        raise CommandError(f"{path}: the recording has no laser topic")
+    stamps = [recording[k]["stamp"] for k in lasers]
+    return min(float(t.iloc[0]) for t in stamps), max(float(t.iloc[-1]) for t in stamps)
+
+
+def _check_window_args(args) -> None:
+    """Bad window options, before any file is read."""
+    fraction_name = (
+        "--train-fraction" if hasattr(args, "train_fraction") else ("--start-fraction")
+    )
+    fraction = getattr(args, "train_fraction", getattr(args, "start_fraction", None))
+    if fraction is not None:
+        if args.start is not None or args.end is not None:
+            raise CommandError(f"give {fraction_name} or --start/--end, not both")
+        if not 0.0 < fraction < 1.0:
+            raise CommandError(
+                f"{fraction_name} {fraction:g}: must be strictly between 0 and 1"
+            )
+    for name in ("start", "end"):
+        value = getattr(args, name)
+        if value is not None and not (np.isfinite(value) and value >= 0):
+            raise CommandError(f"--{name} {value:g}: must be a number of seconds >= 0")
+    if args.start is not None and args.end is not None and args.end <= args.start:
+        raise CommandError(
+            f"--end {args.end:g} must be after --start {args.start:g} (seconds)"
+        )
+
+
+def _window(recording: dict, args, path) -> tuple[dict, tuple[float, float] | None]:
+    """The recording cut to the window of the options (lasers exactly, the
+    other topics with a 1 s margin for synchronization), and the window."""
+    fraction = getattr(args, "train_fraction", getattr(args, "start_fraction", None))
+    if fraction is None and args.start is None and args.end is None:
+        return recording, None
+    t0, t1 = _scan_span(recording, path)
+    if fraction is not None:
+        cut = t0 + fraction * (t1 - t0)
+        lo, hi = (t0, cut) if hasattr(args, "train_fraction") else (cut, t1)
+    else:
+        lo = t0 + (args.start or 0.0)
+        hi = t1 if args.end is None else t0 + args.end
+    lasers = set(_lasers(recording))
+    out = {}
+    for key, frame in recording.items():
+        margin = 0.0 if key in lasers else 1.0
+        stamps = frame["stamp"].to_numpy()
+        keep = (stamps >= lo - margin) & (stamps <= hi + margin)
+        part = frame.loc[keep].reset_index(drop=True)
+        part.attrs = dict(frame.attrs)
+        out[key] = part
+    empty = [k for k in lasers if len(out[k]) == 0]
+    if empty:
+        raise CommandError(
+            f"{path}: the window {lo - t0:.1f} s to {hi - t0:.1f} s (from the first "
+            f"scan; the recording spans {t1 - t0:.1f} s) holds no scan of {empty}"
+        )
+    return out, (lo, hi)
+
+
+# ------------------------------------------------------------------ ground truth
+def _pose_file_kind(path: Path) -> str:
+    name = path.name.lower()
+    if name.endswith((".csv", ".csv.gz")):
+        return "csv"
+    if name.endswith((".tum", ".txt")):
+        return "tum"
+    if name.endswith((".log", ".clf", ".log.gz", ".clf.gz", ".gz")):
+        return "carmen"
+    if name.endswith((".bag", ".mcap", ".db3")) or path.is_dir():
+        return "bag"
+    return "tum"
+
+
+def _read_pose_csv(path: Path) -> pd.DataFrame:
+    from .io import pose_frame_of
+
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeError) as exc:
+        raise ReaderError(f"{path}: not a CSV of poses ({exc})") from None
+    frame = frame.rename(columns=lambda c: str(c).strip().lstrip("#").strip())
+    if "stamp" not in frame.columns:
+        for alias in ("timestamp", "time", "t", "%time"):
+            if alias in frame.columns:
+                frame = frame.rename(columns={alias: "stamp"})
+                break
+    try:
+        return pose_frame_of(frame, str(path))
+    except Seq2SeqPoseError as exc:
+        raise ReaderError(
+            f"{exc} (a pose CSV has columns stamp, x, y and yaw (rad) or qx, qy, qz, "
+            "qw)"
+        ) from None
+
+
+def _read_poses(path, what: str = "poses") -> pd.DataFrame:
+    """``stamp, x, y, yaw`` of a CSV or TUM file."""
+    from .io import read_tum
+
+    path = Path(path)
+    if not path.is_file():
+        raise CommandError(f"{path}: no such {what} file")
+    kind = _pose_file_kind(path)
+    if kind == "csv":
+        return _read_pose_csv(path)
+    if kind == "tum":
+        frame = read_tum(path)
+        return frame
+    raise CommandError(
+        f"{path}: {what} must be a CSV (stamp, x, y, yaw) or a TUM file; KITTI files "
+        "have no stamps"
+    )
+
+
+def _load_ground_truth(spec: str, recording: dict | None, bag) -> tuple:
+    """``(poses, note, topic)``: the ground truth that ``spec`` names, a note on
+    how it was built, and the recording topic it came from (or None)."""
+    from .io import pose_frame_of
+
+    path = Path(spec)
+    if path.exists():
+        kind = _pose_file_kind(path)
+        if kind == "carmen":
+            if recording is None:
+                raise CommandError(
+                    f"{path}: a corrected CARMEN log needs the recording to match "
+                    "its scans: give --bag"
+                )
+            from .datasets._freiburg import anchors_from_corrected
+            from .io import anchor_odometry
+
+            lasers = _lasers(recording)
+            scan = "scan" if "scan" in lasers else (lasers[0] if lasers else None)
+            odom = "odom" if "odom" in recording else None
+            if scan is None or odom is None:
+                raise CommandError(
+                    f"{path}: a corrected log anchors the recording's odometry on "
+                    f"its scans, but {bag} has topics {sorted(recording)} (needs a "
+                    "laser and 'odom')"
+                )
+            anchors, match = anchors_from_corrected(recording[scan], path)
+            truth = anchor_odometry(
+                anchors, recording[odom], stamps=recording[scan]["stamp"]
+            )
+            note = (
+                f"{match.n_matched} of {match.n_corrected} corrected poses of "
+                f"{path.name} matched a scan (by ranges); ground truth anchored on "
+                f"them at {len(truth)} scan stamps"
+            )
+            return truth, note, None
+        if kind == "bag":
+            raise CommandError(
+                f"{path}: give the ground-truth topic of the recording by name "
+                "(e.g. --ground-truth /ground_truth_pose), not a bag"
+            )
+        truth = _read_poses(path, "ground-truth")
+        return truth, f"{len(truth)} ground-truth poses from {path.name}", None
+    if recording is not None:
+        from .io._frames import topic_key
+
+        key = topic_key(spec)
+        if key in recording:
+            truth = pose_frame_of(recording[key], f"topic {spec!r}")
+            return truth, f"{len(truth)} ground-truth poses from topic {spec}", key
+        where = f"and {bag} has no topic {key!r} (topics: {sorted(recording)})"
+    else:
+        where = "(a topic name needs --bag)"
+    raise CommandError(f"--ground-truth {spec}: no such file, {where}")
+
+
+def _check_overlap(truth: pd.DataFrame, recording: dict, spec, bag) -> None:
+    t0, t1 = _scan_span(recording, bag)
+    stamps = truth["stamp"].to_numpy()
+    inside = int(np.sum((stamps >= t0) & (stamps <= t1)))
+    if inside == 0 and not (stamps[0] <= t0 and stamps[-1] >= t1):
+        raise CommandError(
+            f"{spec}: its {len(stamps)} poses span {stamps[0]:.3f} s to "
+            f"{stamps[-1]:.3f} s and overlap no scan of {bag} ({t0:.3f} s to "
+            f"{t1:.3f} s): another clock or another run?"
+        )
+
+
+# ------------------------------------------------------------------ atomic output
+class _Atomic:
+    """A temporary path next to ``path``, renamed onto it on success only."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.tmp = self.path.with_name(f".{self.path.name}.partial{os.getpid()}")
+
+    def __enter__(self) -> Path:
+        return self.tmp
+
+    def __exit__(self, kind, value, tb) -> None:
+        if kind is None and self.tmp.exists():
+            os.replace(self.tmp, self.path)
+        else:
+            self.tmp.unlink(missing_ok=True)
+
+
+# ------------------------------------------------------------------ fit
 def _model_from_config(config: dict):
     from ._kinematics import MecanumOdometry
     from ._model import PoseModel
@@ -178,109 +473,472 @@ def _model_from_config(config: dict):
     )
 
 
+def _tune_networks(model, quiet: bool, seed: int | None) -> None:
+    """Progress bars of the networks and the seed, whatever the model's layout."""
+    params = model.get_params(deep=True)
+    update = {}
+    if not quiet:
+        update.update({k: 1 for k in params if k.endswith("model__estimator__verbose")})
+    if seed is not None:
+        update.update({k: seed for k in params if k.endswith("random_state")})
+    if update:
+        model.set_params(**update)
+
+
+def _make_model(recording, preset: str, ground_truth: str, seed):
+    import seq2seq_pose
+
+    make_model = getattr(seq2seq_pose, "make_model", None)
+    if make_model is None:  # pragma: no cover - until make_model lands
+        raise CommandError(
+            "this version has no seq2seq_pose.make_model: give a --config"
+        )
+    return make_model(
+        recording, preset=preset, ground_truth=ground_truth, random_state=seed
+    )
+
+
+def _training_check(model, recording, truth) -> str | None:
+    """Fit figures on the training data (and the constant-prediction warning)."""
+    from . import metrics
+    from ._warnings import warn_if_constant
+    from .experiment import poses_at
+
+    if truth is None:
+        return None
+    poses = model.predict(recording)
+    ref = poses_at(poses["stamp"].to_numpy(), truth)
+    warn_if_constant(poses, ref, what="the training data")
+    xy = metrics.rmse(ref[["x", "y"]].to_numpy(), poses[["x", "y"]].to_numpy())
+    yaw = np.degrees(metrics.yaw_rmse(ref["yaw"].to_numpy(), poses["yaw"].to_numpy()))
+    return (
+        f"training fit: x RMSE {float(np.atleast_1d(xy)[0]):.3f} m, y RMSE "
+        f"{float(np.atleast_1d(xy)[-1]):.3f} m, yaw RMSE {float(yaw):.2f} deg on "
+        f"{len(poses)} poses"
+    )
+
+
 def _fit(args) -> int:
-    from .config import load_config, parse_config
-    from .experiment import network_prefixes
+    import time
+
+    from .config import load_config
     from .persistence import save_model
 
-    config = load_config(args.config) if args.config else parse_config({})
+    _check_window_args(args)
+    config = load_config(args.config) if args.config else None
     model_path = Path(args.model)
     _writable_folder(model_path.parent)
-    recording = _read(args.bag, config["topics"])
-    model = _model_from_config(config)
-    if not args.quiet:
-        model.set_params(**{f"{p}verbose": 1 for p in network_prefixes(model)})
-    model.fit(recording)
-    save_model(
-        model,
-        model_path,
-        metadata={"format": MODEL_FORMAT, "topics": config["topics"]},
+    recording = _read(args.bag, config["topics"] if config else None)
+    notes = []
+    source = None
+    if args.ground_truth:
+        truth, note, topic = _load_ground_truth(args.ground_truth, recording, args.bag)
+        if topic is not None:
+            recording.pop(topic)
+        _check_overlap(truth, recording, args.ground_truth, args.bag)
+        recording["ground_truth"] = truth
+        notes.append(note)
+        target = "ground_truth"
+    elif config is not None:
+        target = config["ground_truth"]["source"]
+    elif "ground_truth" in recording:
+        target = "ground_truth"
+    elif "encoders" in recording:
+        target = "encoders"
+    else:
+        raise CommandError(
+            f"{args.bag}: no ground truth (no ground_truth or encoders topic; topics: "
+            f"{sorted(recording)}): give --ground-truth (a corrected CARMEN log, a "
+            "TUM file, a pose CSV or a topic name)"
+        )
+    if target == "ground_truth" and "ground_truth" in recording:
+        source = recording["ground_truth"] = _pose_frame(recording["ground_truth"])
+    recording, window = _window(recording, args, args.bag)
+    if source is not None:
+        if len(recording["ground_truth"]) == 0:
+            raise CommandError(
+                f"{args.ground_truth or args.bag}: no ground-truth pose inside the "
+                "training window"
+            )
+        _check_overlap(
+            recording["ground_truth"],
+            recording,
+            args.ground_truth or args.bag,
+            args.bag,
+        )
+    if config is not None:
+        model = _model_from_config(config)
+        model.set_params(ground_truth=target)
+    else:
+        model = _make_model(recording, args.preset, target, args.seed)
+    _tune_networks(model, args.quiet, args.seed if config is not None else None)
+    for note in notes:
+        print(note)
+    scans = {k: len(recording[k]) for k in _lasers(recording)}
+    t0, t1 = _scan_span(recording, args.bag)
+    print(
+        f"fitting on {', '.join(f'{n} {k} messages' for k, n in scans.items())} "
+        f"({t1 - t0:.1f} s of the recording)"
     )
+    began = time.perf_counter()
+    model.fit(recording)
+    print(f"fitted in {time.perf_counter() - began:.1f} s")
+    if source is not None:
+        line = _training_check(model, recording, recording["ground_truth"])
+        if line:
+            print(line)
+    metadata = {
+        "format": MODEL_FORMAT,
+        "topics": config["topics"] if config else {},
+        "inputs": sorted(k for k in recording if k != "ground_truth"),
+        "ground_truth": args.ground_truth or target,
+        "preset": None if config else args.preset,
+        "window": list(window) if window else None,
+    }
+    with _Atomic(model_path) as tmp:
+        save_model(model, tmp, metadata=metadata)
     print(f"model: {model_path}")
     return 0
 
 
+def _pose_frame(frame):
+    from .io import pose_frame_of
+
+    if "yaw" in frame.columns and {"x", "y"} <= set(frame.columns):
+        return frame
+    return pose_frame_of(frame, "ground_truth")
+
+
+# ------------------------------------------------------------------ predict
 def _load_bundle(path) -> dict:
-    """``{"model", "topics"}`` of a model file that ``fit`` wrote (no pickle)."""
+    """``{"model", "topics", "inputs"}`` of any model file ``save_model`` wrote."""
     from ._model import PoseModel
     from .persistence import load_model, read_metadata
 
     path = Path(path)
     if not path.is_file():
-        raise CommandError(f"no such model file: {path}")
+        raise CommandError(f"{path}: no such model file")
     model = load_model(path)  # refuses pickles and untrusted classes
-    user = read_metadata(path)["user"]
-    if user.get("format") != MODEL_FORMAT or not isinstance(model, PoseModel):
-        raise CommandError(f"{path} is not a seq2seq-pose model file")
-    return {"model": model, "topics": user.get("topics")}
+    if not isinstance(model, PoseModel):
+        raise CommandError(
+            f"{path}: holds a {type(model).__name__}, not a PoseModel; predict needs "
+            "a pose model"
+        )
+    user = read_metadata(path).get("user") or {}
+    return {"model": model, "topics": user.get("topics"), "inputs": user.get("inputs")}
+
+
+def _kitti_rows(poses: pd.DataFrame) -> np.ndarray:
+    c, s = np.cos(poses["yaw"].to_numpy()), np.sin(poses["yaw"].to_numpy())
+    zero, one = np.zeros(len(poses)), np.ones(len(poses))
+    x, y = poses["x"].to_numpy(), poses["y"].to_numpy()
+    return np.column_stack([c, -s, zero, x, s, c, zero, y, zero, zero, one, zero])
 
 
 def _predict(args) -> int:
     from .io import write_tum
 
+    _check_window_args(args)
     bundle = _load_bundle(args.model)
     out = Path(args.out)
     _writable_folder(out.parent)
-    poses = bundle["model"].predict(_read(args.bag, bundle.get("topics")))
-    if args.format == "tum":
-        write_tum(out, poses["stamp"], poses[["x", "y", "yaw"]])
-    else:
-        poses.to_csv(out, index=False)
-    print(f"poses: {out} ({len(poses)} rows)")
+    recording = _read(args.bag, bundle.get("topics"))
+    inputs = bundle.get("inputs")
+    if inputs and all(k in recording for k in inputs):
+        recording = {k: recording[k] for k in inputs}
+    recording, window = _window(recording, args, args.bag)
+    poses = bundle["model"].predict(recording, progress=not args.quiet)
+    with _Atomic(out) as tmp:
+        if args.format == "tum":
+            write_tum(tmp, poses)
+        elif args.format == "kitti":
+            np.savetxt(tmp, _kitti_rows(poses), fmt="%.9f")
+        else:
+            poses.to_csv(tmp, index=False)
+    span = (
+        f", {poses['stamp'].iloc[-1] - poses['stamp'].iloc[0]:.1f} s"
+        if len(poses)
+        else ""
+    )
+    print(f"poses: {out} ({len(poses)} poses{span}, {args.format})")
     return 0
 
 
-def _read_poses(path) -> pd.DataFrame:
-    from .io import read_tum
+# ------------------------------------------------------------------ evaluate
+def _interp_poses(stamps: np.ndarray, frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` (stamp, x, y, yaw) interpolated linearly at ``stamps``."""
+    from ._angles import wrap_angle
 
-    path = Path(path)
-    if not path.is_file():
-        raise CommandError(f"no such poses file: {path}")
-    if path.suffix == ".csv":
-        frame = pd.read_csv(path)
-        missing = {"stamp", "x", "y", "yaw"} - set(frame.columns)
-        if missing:
-            raise ReaderError(f"{path}: missing column(s) {sorted(missing)}")
-        return frame
-    return read_tum(path)
+    t = frame["stamp"].to_numpy()
+    yaw = np.unwrap(frame["yaw"].to_numpy())
+    return pd.DataFrame(
+        {
+            "stamp": stamps,
+            "x": np.interp(stamps, t, frame["x"].to_numpy()),
+            "y": np.interp(stamps, t, frame["y"].to_numpy()),
+            "yaw": wrap_angle(np.interp(stamps, t, yaw)),
+        }
+    )
+
+
+def _relation_figures(poses, relations, args, label) -> dict:
+    import warnings
+
+    from . import metrics
+    from .exceptions import DataWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)  # counted in n_skipped
+        try:
+            err = metrics.relation_error(
+                poses,
+                relations,
+                tolerance=args.tolerance,
+                missing="raise" if args.missing == "error" else "skip",
+            )
+        except ValueError as exc:
+            text = str(exc).removeprefix("relation_error: ")
+            raise CommandError(
+                f"{args.poses} on {args.relations}: {text.split('; pass')[0]}; "
+                "raise --tolerance (s) if the poses are not on the scan stamps"
+                + ("" if args.missing == "error" else "")
+            ) from None
+    deg = np.degrees
+    return {
+        "label": label,
+        "count": int(err.count),
+        "n_skipped": int(err.n_skipped),
+        "translation_mean_m": float(err.trans_mean),
+        "translation_std_m": float(err.trans_std),
+        "translation_sq_mean_m2": float(err.trans_sq_mean),
+        "translation_sq_std_m2": float(err.trans_sq_std),
+        "rotation_mean_deg": float(deg(err.rot_mean)),
+        "rotation_std_deg": float(deg(err.rot_std)),
+        "rotation_sq_mean_deg2": float(deg(deg(err.rot_sq_mean))),
+        "rotation_sq_std_deg2": float(deg(deg(err.rot_sq_std))),
+    }
+
+
+def _truth_figures(poses, truth, align: bool, label: str) -> dict:
+    from . import metrics
+
+    inside = (poses["stamp"] >= truth["stamp"].iloc[0]) & (
+        poses["stamp"] <= truth["stamp"].iloc[-1]
+    )
+    est = poses.loc[inside].reset_index(drop=True)
+    if len(est) == 0:
+        raise CommandError("no pose lies within the span of the ground truth")
+    ref = _interp_poses(est["stamp"].to_numpy(), truth)
+    xy, true_xy = est[["x", "y"]].to_numpy(), ref[["x", "y"]].to_numpy()
+    ate = metrics.ate(true_xy, xy, align=align)
+    return {
+        "label": label,
+        "count": int(len(est)),
+        "ate_rmse_m": float(ate.rmse),
+        "ate_mean_m": float(ate.mean),
+        "x_rmse_m": float(metrics.rmse(true_xy[:, 0], xy[:, 0])),
+        "y_rmse_m": float(metrics.rmse(true_xy[:, 1], xy[:, 1])),
+        "yaw_rmse_deg": float(
+            np.degrees(metrics.yaw_rmse(ref["yaw"].to_numpy(), est["yaw"].to_numpy()))
+        ),
+        "aligned": bool(align),
+    }
+
+
+def _format_relations(rows: list[dict], total: int, tolerance: float) -> str:
+    first = rows[0]
+    lines = [
+        f"relations scored: {first['count']} of {total} "
+        f"({first['n_skipped']} without a pose within {tolerance:g} s of a stamp, "
+        "left out)"
+    ]
+    table = pd.DataFrame(
+        {
+            "metric": [
+                "translational error (m)",
+                "rotational error (deg)",
+                "squared translational error (m^2)",
+                "squared rotational error (deg^2)",
+            ],
+            **{
+                r["label"]: [
+                    f"{r['translation_mean_m']:.3f} ± {r['translation_std_m']:.3f}",
+                    f"{r['rotation_mean_deg']:.2f} ± {r['rotation_std_deg']:.2f}",
+                    f"{r['translation_sq_mean_m2']:.3f} ± "
+                    f"{r['translation_sq_std_m2']:.3f}",
+                    f"{r['rotation_sq_mean_deg2']:.2f} ± "
+                    f"{r['rotation_sq_std_deg2']:.2f}",
+                ]
+                for r in rows
+            },
+        }
+    )
+    from .experiment import format_table
+
+    lines.append(format_table(table))
+    return "\n".join(lines)
+
+
+def _format_truth(rows: list[dict]) -> str:
+    from .experiment import format_table
+
+    first = rows[0]
+    names = [
+        (
+            "ATE RMSE (m)" + (", SE(2)-aligned" if first["aligned"] else ""),
+            "ate_rmse_m",
+        ),
+        ("x RMSE (m)", "x_rmse_m"),
+        ("y RMSE (m)", "y_rmse_m"),
+        ("yaw RMSE (deg)", "yaw_rmse_deg"),
+    ]
+    table = pd.DataFrame(
+        {
+            "metric": [n for n, _ in names],
+            **{r["label"]: [f"{r[k]:.3f}" for _, k in names] for r in rows},
+        }
+    )
+    return f"poses compared with the ground truth: {first['count']}\n" + (
+        format_table(table)
+    )
+
+
+def _plot(path: Path, est, odom, truth) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .metrics import align_se2
+
+    ref = truth if truth is not None else est
+    fig, ax = plt.subplots(figsize=(7, 6))
+    title = "trajectories"
+    if truth is not None:
+        ax.plot(truth["x"], truth["y"], "k-", lw=1.2, label="ground truth")
+        title += " (SE(2)-aligned on the ground truth)"
+    for frame, label, style in ((est, "estimate", "C0-"), (odom, "odometry", "C1--")):
+        if frame is None:
+            continue
+        xy = frame[["x", "y"]].to_numpy()
+        if frame is not ref:
+            target = _interp_poses(frame["stamp"].to_numpy(), ref)[["x", "y"]]
+            xy = align_se2(xy, target.to_numpy()).aligned
+        ax.plot(xy[:, 0], xy[:, 1], style, lw=1.0, label=label)
+    if truth is None and odom is not None:
+        title += " (odometry SE(2)-aligned on the estimate)"
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    with _Atomic(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    plt.close(fig)
 
 
 def _evaluate(args) -> int:
-    from . import metrics
-    from .experiment import format_table, poses_at
+    import json
 
+    if not args.ground_truth and not args.relations:
+        raise CommandError("give --ground-truth FILE or --relations FILE (or both)")
+    if args.baseline and not args.bag:
+        raise CommandError("--baseline odometry needs --bag (the recording)")
+    if not (np.isfinite(args.tolerance) and args.tolerance >= 0):
+        raise CommandError(f"--tolerance {args.tolerance:g}: must be >= 0 seconds")
+    for option in ("plot", "json"):
+        target = getattr(args, option)
+        if target:
+            _writable_folder(Path(target).parent)
     poses = _read_poses(args.poses)
-    stamps = poses["stamp"].to_numpy()
-    xyyaw = poses[["x", "y", "yaw"]].to_numpy()
+    recording = _read(args.bag) if args.bag else None
+    odom = None
+    if args.baseline:
+        from .io import pose_frame_of
+
+        if "odom" not in recording:
+            raise CommandError(f"{args.bag}: no odom topic for --baseline odometry")
+        raw = pose_frame_of(recording["odom"], "odom")
+        inside = (poses["stamp"] >= raw["stamp"].iloc[0]) & (
+            poses["stamp"] <= raw["stamp"].iloc[-1]
+        )
+        if not inside.any():
+            raise CommandError(
+                f"{args.bag}: its odometry overlaps none of the poses of {args.poses}"
+            )
+        odom = _interp_poses(poses.loc[inside, "stamp"].to_numpy(), raw)
+    result: dict = {"poses": str(args.poses), "n_poses": int(len(poses))}
+    text = []
     if args.relations:
         from .io import read_relations
 
-        result = metrics.relation_error(
-            stamps, xyyaw, read_relations(args.relations), missing="skip"
-        )
-        rows = [{"metric": k, "value": v} for k, v in result.summary().items()]
-    else:
-        truth = poses_at(stamps, _read_poses(args.ground_truth))
-        true_xy, xy = truth[["x", "y"]].to_numpy(), xyyaw[:, :2]
-        rows = [
-            {"metric": "x RMSE (m)", "value": metrics.rmse(true_xy[:, 0], xy[:, 0])},
-            {"metric": "y RMSE (m)", "value": metrics.rmse(true_xy[:, 1], xy[:, 1])},
-            {
-                "metric": "ATE (m)",
-                "value": metrics.ate(true_xy, xy, align=args.align).rmse,
-            },
-            {
-                "metric": "yaw RMSE (deg)",
-                "value": np.degrees(
-                    metrics.yaw_rmse(truth["yaw"].to_numpy(), xyyaw[:, 2])
-                ),
-            },
-        ]
-    print(format_table(pd.DataFrame(rows), digits=4))
+        relations = read_relations(args.relations)
+        rows = [_relation_figures(poses, relations, args, "estimate")]
+        if odom is not None:
+            rows.append(_relation_figures(odom, relations, args, "odometry"))
+        text.append(_format_relations(rows, len(relations), args.tolerance))
+        result["relations"] = {
+            "file": str(args.relations),
+            "n_relations": int(len(relations)),
+            "tolerance_s": float(args.tolerance),
+            **{r["label"]: r for r in rows},
+        }
+    truth = None
+    if args.ground_truth:
+        truth, note, _ = _load_ground_truth(args.ground_truth, recording, args.bag)
+        rows = [_truth_figures(poses, truth, args.align, "estimate")]
+        if odom is not None:
+            rows.append(_truth_figures(odom, truth, args.align, "odometry"))
+        text.append(note)
+        text.append(_format_truth(rows))
+        result["ground_truth"] = {
+            "file": str(args.ground_truth),
+            **{r["label"]: r for r in rows},
+        }
+    print("\n".join(text))
+    if args.plot:
+        window = truth
+        if truth is not None:
+            lo, hi = poses["stamp"].iloc[0], poses["stamp"].iloc[-1]
+            window = truth.loc[(truth["stamp"] >= lo) & (truth["stamp"] <= hi)]
+            window = window if len(window) > 1 else truth
+        _plot(Path(args.plot), poses, odom, window)
+        print(f"plot: {args.plot}")
+    if args.json:
+        with _Atomic(Path(args.json)) as tmp:
+            tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+        print(f"json: {args.json}")
     return 0
 
 
-COMMANDS = {"demo": _demo, "fit": _fit, "predict": _predict, "evaluate": _evaluate}
+# ------------------------------------------------------------------ info
+def _info(args) -> int:
+    import json
+
+    from .io._describe import describe_recording, format_description
+
+    info = describe_recording(args.path)
+    print(format_description(info))
+    if args.json:
+        _writable_folder(Path(args.json).parent)
+        with _Atomic(Path(args.json)) as tmp:
+            tmp.write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+COMMANDS = {
+    "demo": _demo,
+    "info": _info,
+    "fit": _fit,
+    "predict": _predict,
+    "evaluate": _evaluate,
+}
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings as one line each, like the errors (no source line of ours)."""
+    print(f"seq2seq-pose: warning: {message}", file=sys.stderr)
 
 
 def main(argv=None) -> int:
@@ -289,6 +947,7 @@ def main(argv=None) -> int:
     # (a robot's computer); only effective before torch is first imported.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     args = _build_parser().parse_args(argv)
+    shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
         return COMMANDS[args.command](args)
     except (Seq2SeqPoseError, OSError, ValueError, TypeError) as exc:
@@ -299,6 +958,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:  # pragma: no cover
         print("seq2seq-pose: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":  # pragma: no cover
