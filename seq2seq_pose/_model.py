@@ -31,7 +31,8 @@ from ._validation import (
     real_values,
     split_column,
 )
-from .exceptions import RecordingError, Seq2SeqPoseError
+from . import geometry
+from .exceptions import DataWarning, RecordingError, Seq2SeqPoseError
 
 TARGET = "target"  # topic name of the targets inside the synchronized frame
 _NOT_INPUTS = ("encoders", "ground_truth", TARGET)
@@ -80,6 +81,10 @@ class PoseModel(BaseEstimator):
         The fitted ``pose`` estimator (with ``pose``).
     fit_seconds_ : dict of str to float
         Wall time of fitting each pipeline.
+    selected_ : str
+        With a ``pose`` estimator that chooses its method on the training
+        span (:class:`~seq2seq_pose.localization.PoseTracker`, the ``"best"``
+        preset of :func:`~seq2seq_pose.make_model`): what it chose.
 
     Examples
     --------
@@ -248,7 +253,9 @@ class PoseModel(BaseEstimator):
         self.sync_ = self._sync(self.inputs_).fit({t: rec[t] for t in self.inputs_})
         xy = targets[["x", "y"]].to_numpy()
         yaw_degrees = np.degrees(targets["yaw"].to_numpy())
-        if self.pose is not None:
+        if _from_start(self.pose):  # motion-based: radians, integrated in predict
+            jobs = {"pose": (self.pose, targets[list(GROUND_TRUTH_FIELDS)].to_numpy())}
+        elif self.pose is not None:
             jobs = {"pose": (self.pose, np.column_stack([xy, yaw_degrees]))}
         else:
             jobs = {
@@ -266,6 +273,10 @@ class PoseModel(BaseEstimator):
             with _name_bad_inputs(frame):
                 setattr(self, f"{name}_", clone(estimator).fit(frame, target))
             self.fit_seconds_[name] = time.perf_counter() - start
+        # What a self-selecting estimator chose (PoseTracker), for reports.
+        self.__dict__.pop("selected_", None)
+        if hasattr(getattr(self, "pose_", None), "selected_"):
+            self.selected_ = self.pose_.selected_
         return self
 
     @property
@@ -332,6 +343,20 @@ class PoseModel(BaseEstimator):
             )
         rec = check_recording(X, require=self.inputs_)
         topics = {t: rec[t] for t in self.inputs_}
+        if _from_start(getattr(self, "pose_", None)):
+            # Integrated motion carries its state (the pose, the matcher's
+            # map) from row to row: one pass, from the known start pose.
+            frame = self.sync_.transform(topics)
+            start = self.start_pose(rec, frame[STAMP].iloc[0])
+            poses = self.pose_.predict(frame, start=start)
+            return pd.DataFrame(
+                {
+                    STAMP: frame[STAMP].to_numpy(),
+                    "x": poses[:, 0],
+                    "y": poses[:, 1],
+                    "yaw": wrap_angle(poses[:, 2]),
+                }
+            )
         if chunk_size is None:
             return self.predict_frame(self.sync_.transform(topics))
         # Both pipelines read the same rows: the wider context serves both.
@@ -345,6 +370,37 @@ class PoseModel(BaseEstimator):
         with _each_warning_once():
             poses = list(self._predict_stream(frames, left, right))
         return pd.concat(poses, ignore_index=True)
+
+    def start_pose(self, recording, stamp: float):
+        """The pose at ``stamp`` from the recording's ground truth, or None.
+
+        The ground-truth pose nearest ``stamp`` (a test recording may hold
+        only its first pose), moved to ``stamp`` along the odometry when the
+        two differ. None, with a :class:`DataWarning`, when the recording has
+        no ground truth: the poses are then in the odometry's frame.
+        """
+        try:
+            truth = self.targets(recording)
+        except RecordingError:
+            warnings.warn(
+                f"PoseModel.predict: no {self.ground_truth!r} pose in the "
+                "recording to start from; the poses start at the odometry's "
+                "pose and are in its frame",
+                DataWarning,
+                stacklevel=3,
+            )
+            return None
+        stamps = truth[STAMP].to_numpy(np.float64)
+        k = int(np.argmin(np.abs(stamps - stamp)))
+        start = truth[list(GROUND_TRUTH_FIELDS)].to_numpy(np.float64)[k]
+        odometry = getattr(self.pose_, "odometry", None)
+        if stamps[k] == stamp or odometry not in recording:
+            return start
+        from .localization import odometry_between
+
+        return geometry.compose(
+            start, odometry_between(recording[odometry], stamps[k], stamp)
+        )
 
     def _synced_chunks(self, topics: dict, chunk_size: int):
         """Synchronized frames of consecutive blocks of ``chunk_size`` reference rows.
@@ -404,6 +460,11 @@ class PoseModel(BaseEstimator):
         tags = super().__sklearn_tags__()
         tags.non_deterministic = False
         return tags
+
+
+def _from_start(estimator) -> bool:
+    """Whether ``estimator`` integrates motion from a start pose (radians)."""
+    return bool(getattr(estimator, "predicts_from_start", False))
 
 
 def _row_context(estimator) -> tuple[int, int]:

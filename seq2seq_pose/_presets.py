@@ -1,0 +1,213 @@
+"""``make_model``: a PoseModel configured from the recording it will be fitted on.
+
+The recording says which topics are lasers (frames with ``range_*``
+columns), how many beams each has and how often it fires, which topic is the
+odometry, what the ground truth is, and how far the poses reach: a
+single-laser robot, a two-laser robot and the thesis robot all get a working
+model without hand-set parameters.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._model import PoseModel
+from ._sync import SyncTopics
+from ._validation import (
+    GROUND_TRUTH_FIELDS,
+    LASER_PREFIX,
+    QUAT_FIELDS,
+    check_recording,
+    is_laser_frame,
+)
+from .exceptions import ConfigError, RecordingError
+
+__all__ = ["PRESETS", "make_model"]
+
+PRESETS = ("thesis", "best")
+# The thesis keeps 138 of 689 front beams and 52 of 513 rear ones: about a
+# tenth to a fifth of a laser; other lasers are decimated to ~100 beams.
+_THESIS_BEAMS = 100
+
+
+def _lasers(rec: dict) -> list[str]:
+    """Laser topics, the one with most beams first (ties: most messages)."""
+    lasers = [t for t, f in rec.items() if is_laser_frame(f)]
+    return sorted(
+        lasers,
+        key=lambda t: (
+            -sum(str(c).startswith(LASER_PREFIX) for c in rec[t].columns),
+            -len(rec[t]),
+        ),
+    )
+
+
+def _odometry(rec: dict, exclude) -> str:
+    if "odom" in rec:
+        return "odom"
+    candidates = [
+        t
+        for t, f in rec.items()
+        if t not in exclude
+        and {"x", "y"} <= set(f.columns)
+        and (set(QUAT_FIELDS) <= set(f.columns) or "yaw" in f.columns)
+        and not is_laser_frame(f)
+    ]
+    if len(candidates) != 1:
+        raise RecordingError(
+            "make_model: cannot tell the odometry topic: name it 'odom' "
+            f"(pose topics found: {candidates}; topics: {list(rec)})"
+        )
+    return candidates[0]
+
+
+def _ground_truth(rec: dict, ground_truth) -> str:
+    if ground_truth is not None:
+        if ground_truth != "encoders" and ground_truth not in rec:
+            raise RecordingError(
+                f"make_model: ground_truth={ground_truth!r} is not a topic of the "
+                f"recording (topics: {list(rec)})"
+            )
+        return ground_truth
+    for name in ("ground_truth", "encoders"):
+        if name in rec:
+            return name
+    raise RecordingError(
+        "make_model: the recording has neither a 'ground_truth' pose topic nor "
+        f"'encoders' to train on (topics: {list(rec)}); pass ground_truth=TOPIC"
+    )
+
+
+def make_model(recording, preset="thesis", *, ground_truth=None, random_state=None):
+    """An unfitted :class:`~seq2seq_pose.PoseModel` for ``recording``'s robot.
+
+    Parameters
+    ----------
+    recording : dict of str to pandas.DataFrame
+        The recording the model will be fitted on (it is only read here).
+    preset : {"thesis", "best"}, default="thesis"
+        - ``"thesis"``: the faithful method — the orientation LSTM and the
+          position seq2seq network with their median/slope filters, on the
+          thesis input vector (every laser decimated to about 100 beams, the
+          odometry pose and velocities, and the stamp, thesis eq. 3.6), synchronized
+          onto the slowest laser; the position words cover the ground
+          truth's extent.
+        - ``"best"``: the recommended configuration, a
+          :class:`~seq2seq_pose.localization.PoseTracker` on the laser with
+          most beams and the odometry, which chooses by time-series
+          cross-validation on the training span among raw odometry,
+          calibrated odometry, scan matching and learned corrections
+          (``model.pose_.selected_`` says which). Its poses are integrated
+          from the first ground-truth pose of the predicted recording.
+    ground_truth : str or None, default=None
+        Topic of the training targets (``x, y, yaw``), or ``"encoders"``; None
+        is ``ground_truth`` if the recording has it, else ``encoders``.
+    random_state : int or None, default=None
+        Seed of the networks (``"thesis"``).
+
+    Returns
+    -------
+    model : PoseModel
+        Unfitted; ``fit(recording)`` then ``predict(recording)`` give
+        ``stamp, x, y, yaw`` (radians) in the frame of the ground truth.
+
+    Examples
+    --------
+    >>> from seq2seq_pose import make_model
+    >>> from seq2seq_pose.datasets import make_monarch_run
+    >>> run = make_monarch_run(duration=60.0, random_state=0)
+    >>> model = make_model(run, preset="best").fit(run)
+    >>> model.pose_.selected_ in model.pose_.cv_results_
+    True
+    >>> list(model.predict(run).columns)
+    ['stamp', 'x', 'y', 'yaw']
+    """
+    if preset not in PRESETS:
+        raise ConfigError(
+            f"make_model: preset must be one of {PRESETS}; got {preset!r}"
+        )
+    rec = check_recording(recording)
+    lasers = _lasers(rec)
+    if not lasers:
+        raise RecordingError(
+            "make_model: the recording has no laser topic (a frame with "
+            f"{LASER_PREFIX}* columns); topics: {list(rec)}"
+        )
+    truth = _ground_truth(rec, ground_truth)
+    odom = _odometry(rec, exclude={truth, "encoders", *lasers})
+    if preset == "best":
+        return _best(rec, lasers[0], odom, truth)
+    return _thesis(rec, lasers, odom, truth, random_state)
+
+
+def _best(rec, laser, odom, truth) -> PoseModel:
+    from .localization import PoseTracker
+    from .scan_matching import ScanMatcher
+
+    range_max = float(rec[laser].attrs.get("range_max", 30.0))
+    matcher = ScanMatcher(scan=laser, odometry=odom, max_range=min(30.0, range_max))
+    return PoseModel(
+        # The odometry interpolated to each scan stamp, as in the benchmark.
+        sync=SyncTopics(reference=laser, method="linear"),
+        pose=PoseTracker(matcher=matcher, odometry=odom),
+        ground_truth=truth,
+        inputs=[laser, odom],
+    )
+
+
+def _extent(rec, truth) -> float:
+    """Largest |x| or |y| of the targets (m); 0 when they come from encoders."""
+    if truth == "encoders" or truth not in rec:
+        return 0.0
+    frame = rec[truth]
+    values = frame[[c for c in GROUND_TRUTH_FIELDS[:2] if c in frame]].to_numpy(float)
+    return float(np.nanmax(np.abs(values))) if values.size else 0.0
+
+
+def _thesis(rec, lasers, odom, truth, random_state) -> PoseModel:
+    from .pipelines import make_orientation_pipeline, make_position_pipeline
+
+    if set(lasers) == {"scan", "scan2"} and odom == "odom" and truth == "encoders":
+        # The thesis robot itself: every default is the thesis's.
+        common, clip = {}, {}
+    else:
+        steps = {
+            t: max(
+                1,
+                round(
+                    sum(str(c).startswith(LASER_PREFIX) for c in rec[t]) / _THESIS_BEAMS
+                ),
+            )
+            for t in lasers
+        }
+        fields = [f for f in ("vx", "vy") if f in rec[odom].columns]
+        features = [
+            *(f"{t}.{LASER_PREFIX}*" for t in lasers),
+            *(f"{odom}.{f}" for f in ("x", "y", "yaw", *fields)),
+            "stamp",
+        ]
+        common = {
+            "decimate__steps": steps,
+            "yaw__topics": (odom,),
+            "select__features": features,
+        }
+        # Words of 1 cm covering the targets' extent with a margin (the
+        # thesis's +-9.99 m is the default).
+        clip = {
+            "model__estimator__target_clip": max(
+                999, int(math.ceil(1.2 * 100 * _extent(rec, truth)))
+            )
+        }
+    seed = (
+        {} if random_state is None else {"model__estimator__random_state": random_state}
+    )
+    slowest = min(lasers, key=lambda t: len(rec[t]))
+    return PoseModel(
+        sync=SyncTopics(reference=slowest),
+        orientation=make_orientation_pipeline(**common, **seed),
+        position=make_position_pipeline(**common, **clip, **seed),
+        ground_truth=truth,
+        inputs=[*lasers, odom],
+    )

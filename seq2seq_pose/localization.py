@@ -1,0 +1,464 @@
+"""Localization by integrated motion: the recommended estimator of the toolkit.
+
+An absolute pose — and ``pose - odometry``, the drift accumulated since the
+start — is not a function of the current scan anywhere outside the places
+seen in training, so a model that learns it cannot transfer to a new path.
+What *is* a function of local data is the motion between consecutive scans.
+:class:`PoseTracker` therefore estimates the body-frame increment of every
+row and integrates it from a known start pose. It has several ways to get
+the increment, and chooses among them by time-series cross-validation on the
+training span (``selected_``), so that where the odometry is already the
+best it keeps the odometry:
+
+- ``"odometry"``: the raw odometry increments;
+- ``"calibrated odometry"``: the odometry increments with a learned linear
+  correction ``u + A u``;
+- ``"scan matching"``: scan-to-local-map registration
+  (:class:`~seq2seq_pose.scan_matching.ScanMatcher`), falling back to the
+  odometry where a registration is not trusted;
+- ``"learned"``: the matched increments with a learned linear correction from
+  the matched and odometry increments (learning the residual of the matcher);
+- ``"fused"``: per axis, a learned convex blend of the matched and the
+  odometry increments.
+
+The corrections are fitted on windows of ``window`` rows: over a window, the
+relative motion of the targets is compared with that of the integrated
+increments, linearized in the correction (so that the noise of a per-row
+target, e.g. a dense ground truth that follows the odometry between sparse
+corrected poses, averages out), and solved by ridge least squares.
+
+Every candidate is scored on the validation blocks of the time-series split
+by a relation error (after Kümmerle et al. 2009): the motion between two rows
+``h`` seconds apart, for every ``h`` in ``horizons``, compared with that of
+the targets; the mean translational error (m) plus ``rotation_weight`` times
+the mean rotational error (rad), averaged over the horizons.
+"""
+
+from __future__ import annotations
+
+import time
+from numbers import Integral, Real
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, RegressorMixin, _fit_context, clone
+from sklearn.utils._param_validation import HasMethods, Interval
+from sklearn.utils.validation import check_is_fitted
+
+from . import geometry
+from ._validation import STAMP
+from .exceptions import ConfigError, RecordingError
+from .scan_matching import MATCH_TOPIC, ScanMatcher, odometry_poses
+
+__all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
+
+CANDIDATES = (
+    "odometry",
+    "calibrated odometry",
+    "scan matching",
+    "learned",
+    "fused",
+)
+_NEEDS_MATCHING = {"scan matching", "learned", "fused"}
+
+
+def relation_score(
+    stamps, truth, poses, horizons=(1.0, 10.0, 100.0), rotation_weight=1.0
+):
+    """Relation error of ``poses`` against ``truth`` over several horizons.
+
+    For every horizon ``h`` (seconds) and every row ``i``, the motion to the
+    first row at least ``h`` later is compared with that of ``truth``.
+
+    Parameters
+    ----------
+    stamps : array-like of shape (n,)
+        Increasing stamps (s).
+    truth, poses : array-like of shape (n, 3)
+        ``x, y, yaw`` (radians).
+    horizons : sequence of float, default=(1.0, 10.0, 100.0)
+        Time differences (s); those longer than the span are skipped.
+    rotation_weight : float, default=1.0
+        Metres per radian of rotational error.
+
+    Returns
+    -------
+    score : dict
+        ``score`` (the mean over the horizons of translational + weighted
+        rotational error), ``trans_m`` and ``rot_deg`` per horizon.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(100.0)
+    >>> truth = np.column_stack([t, 0 * t, 0 * t])
+    >>> relation_score(t, truth, truth)["score"]
+    0.0
+    """
+    t = np.asarray(stamps, np.float64)
+    truth, poses = np.asarray(truth, np.float64), np.asarray(poses, np.float64)
+    trans, rot = {}, {}
+    for h in horizons:
+        j = np.searchsorted(t, t + h)
+        i = np.flatnonzero(j < len(t))
+        if i.size == 0:
+            continue
+        j = j[i]
+        err = geometry.relative(
+            geometry.relative(truth[i], truth[j]),
+            geometry.relative(poses[i], poses[j]),
+        )
+        trans[h] = float(np.hypot(err[:, 0], err[:, 1]).mean())
+        rot[h] = float(np.abs(err[:, 2]).mean())
+    if not trans:
+        return {"score": np.inf, "trans_m": {}, "rot_deg": {}}
+    score = float(np.mean([trans[h] + rotation_weight * rot[h] for h in trans]))
+    return {
+        "score": score,
+        "trans_m": trans,
+        "rot_deg": {h: float(np.degrees(r)) for h, r in rot.items()},
+    }
+
+
+def odometry_between(odometry: pd.DataFrame, t0: float, t1: float) -> np.ndarray:
+    """Body-frame motion ``(dx, dy, dyaw)`` of an odometry topic from ``t0`` to ``t1``.
+
+    The topic (``stamp, x, y`` and ``yaw`` or a quaternion) is interpolated
+    linearly, yaw unwrapped, and held at its ends.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> odom = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0], "y": 0.0,
+    ...                      "yaw": [0.0, 0.0]})
+    >>> odometry_between(odom, 0.0, 0.5).tolist()
+    [0.5, 0.0, 0.0]
+    """
+    frame = odometry.rename(columns=lambda c: c if c == STAMP else f"o.{c}")
+    poses = odometry_poses(frame, "o")
+    stamps = odometry[STAMP].to_numpy(np.float64)
+    yaw = np.unwrap(poses[:, 2])
+    at = [
+        np.array(
+            [
+                np.interp(t, stamps, poses[:, 0]),
+                np.interp(t, stamps, poses[:, 1]),
+                np.interp(t, stamps, yaw),
+            ]
+        )
+        for t in (t0, t1)
+    ]
+    return geometry.relative(at[0], at[1])
+
+
+def _fit_correction(base, features, truth, window, alpha, mask=None):
+    """``A`` (3 x p) so that ``base + features @ A.T`` moves like ``truth``.
+
+    Over each block of ``window`` rows, the relative motion of ``truth`` is
+    compared with that of the integrated ``base`` increments; a correction
+    ``delta_k = A f_k`` of row ``k`` moves the block's end (in the frame of
+    its start) by ``J_k delta_k`` to first order, with ``J_k = [[R(phi),
+    perp(p_end - p_k)], [0, 0, 1]]``: linear in ``A``. ``mask`` (3 x p,
+    bool) fixes the other entries at 0.
+    """
+    n, p = features.shape
+    mask = np.ones((3, p), bool) if mask is None else mask
+    rows, rhs = [], []
+    for a in range(0, n - window, window):
+        b = a + window
+        local = geometry.integrate(np.zeros(3), base[a : b + 1])  # frame of row a
+        want = geometry.relative(truth[a], truth[b])
+        have = local[-1]
+        e = np.array(
+            [*(want[:2] - have[:2]), geometry.angle_difference(want[2], have[2])]
+        )
+        k = np.arange(1, window + 1)
+        phi = local[k - 1, 2]  # heading before each step
+        c, s = np.cos(phi), np.sin(phi)
+        lever = local[-1, :2] - local[k, :2]
+        J = np.zeros((window, 3, 3))
+        J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1] = c, -s, s, c
+        J[:, 0, 2], J[:, 1, 2] = -lever[:, 1], lever[:, 0]
+        J[:, 2, 2] = 1.0
+        design = np.einsum("kij,kq->ijq", J, features[a + 1 : b + 1]).reshape(3, 3 * p)
+        rows.append(design)
+        rhs.append(e)
+    if not rows:
+        return np.zeros((3, p))
+    D, e = np.vstack(rows), np.concatenate(rhs)
+    keep = mask.reshape(-1)
+    D = D[:, keep]
+    scale = np.sqrt((D**2).mean(axis=0)) + 1e-12
+    Ds = D / scale
+    coef = np.linalg.solve(Ds.T @ Ds + alpha * len(e) * np.eye(Ds.shape[1]), Ds.T @ e)
+    A = np.zeros(3 * p)
+    A[keep] = coef / scale
+    return A.reshape(3, p)
+
+
+class _Method:
+    """One way to get increments: ``fit(rows)`` then ``increments(rows)``."""
+
+    def __init__(self, name, window, alpha):
+        self.name, self.window, self.alpha = name, window, alpha
+        self.A = None
+
+    def _parts(self, data, rows):
+        odom, match = data["odom"][rows], data.get("match")
+        match = None if match is None else match[rows]
+        if self.name == "odometry":
+            return odom, None, None
+        if self.name == "calibrated odometry":
+            return odom, odom, None
+        if self.name == "scan matching":
+            return match, None, None
+        if self.name == "learned":
+            return match, np.hstack([match, odom]), None
+        # fused: odom + w (match - odom), one weight per axis
+        return odom, match - odom, np.eye(3, dtype=bool)
+
+    def fit(self, data, truth, rows):
+        base, features, mask = self._parts(data, rows)
+        if features is not None:
+            self.A = _fit_correction(
+                base, features, truth[rows], self.window, self.alpha, mask
+            )
+            if self.name == "fused":  # a convex blend: weights in [0, 1]
+                self.A = np.clip(self.A, 0.0, 1.0)
+        return self
+
+    def increments(self, data, rows):
+        base, features, _ = self._parts(data, rows)
+        if features is None:
+            return base
+        return base + features @ self.A.T
+
+    def summary(self):
+        return None if self.A is None else np.round(self.A, 6).tolist()
+
+
+class PoseTracker(RegressorMixin, BaseEstimator):
+    """Poses by integrated body-frame motion, the method chosen by time-series CV.
+
+    Parameters
+    ----------
+    matcher : ScanMatcher or None, default=None
+        The scan matcher of the matching candidates; None is
+        ``ScanMatcher()``.
+    candidates : sequence of str or None, default=None
+        Among :data:`CANDIDATES`; None is all of them.
+    odometry : str, default="odom"
+        Odometry topic of the synchronized frame.
+    n_splits : int, default=3
+        Time-series folds: the training rows are cut into ``n_splits + 1``
+        consecutive blocks; fold ``i`` fits on blocks ``0..i-1`` and scores
+        block ``i``.
+    horizons : sequence of float, default=(1.0, 10.0, 100.0)
+        Relation horizons (s) of the score, see :func:`relation_score`.
+    rotation_weight : float, default=1.0
+        Metres per radian in the score.
+    window : int, default=25
+        Rows per block in the fit of the corrections.
+    alpha : float, default=1e-3
+        Ridge penalty of the corrections (on standardized features).
+
+    Attributes
+    ----------
+    selected_ : str
+        The candidate chosen (lowest mean validation score).
+    cv_results_ : dict
+        Per candidate: ``score`` (mean), ``fold_scores``, and the per-horizon
+        errors of the folds.
+    correction_ : list or None
+        The chosen candidate's correction matrix, refitted on all rows.
+    matcher_ : ScanMatcher or None
+        Fitted, when the chosen candidate uses scan matching.
+    fit_seconds_ : dict
+        Wall time of the matching pass and of the selection.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from seq2seq_pose import SyncTopics
+    >>> from seq2seq_pose.datasets import make_monarch_run
+    >>> run = make_monarch_run(duration=30.0, random_state=0)
+    >>> X = SyncTopics(reference="scan2", method="linear").fit_transform(
+    ...     {t: run[t] for t in ("scan2", "odom", "ground_truth")})
+    >>> y = X[["ground_truth.x", "ground_truth.y", "ground_truth.yaw"]].to_numpy()
+    >>> tracker = PoseTracker(candidates=["odometry", "calibrated odometry"],
+    ...                       horizons=(1.0, 5.0)).fit(X, y)
+    >>> tracker.selected_ in ("odometry", "calibrated odometry")
+    True
+    >>> tracker.predict(X, start=y[0]).shape == (len(X), 3)
+    True
+    """
+
+    _parameter_constraints = {
+        "matcher": [HasMethods(["fit", "transform"]), None],
+        "candidates": [list, tuple, None],
+        "odometry": [str],
+        "n_splits": [Interval(Integral, 1, None, closed="left")],
+        "horizons": [list, tuple],
+        "rotation_weight": [Interval(Real, 0, None, closed="left")],
+        "window": [Interval(Integral, 2, None, closed="left")],
+        "alpha": [Interval(Real, 0, None, closed="left")],
+    }
+
+    # PoseModel gives the start pose of the predicted span to predict().
+    predicts_from_start = True
+
+    def __init__(
+        self,
+        *,
+        matcher=None,
+        candidates=None,
+        odometry="odom",
+        n_splits=3,
+        horizons=(1.0, 10.0, 100.0),
+        rotation_weight=1.0,
+        window=25,
+        alpha=1e-3,
+    ):
+        self.matcher = matcher
+        self.candidates = candidates
+        self.odometry = odometry
+        self.n_splits = n_splits
+        self.horizons = horizons
+        self.rotation_weight = rotation_weight
+        self.window = window
+        self.alpha = alpha
+
+    def _candidates(self) -> list[str]:
+        names = list(CANDIDATES if self.candidates is None else self.candidates)
+        unknown = [c for c in names if c not in CANDIDATES]
+        if unknown or not names:
+            raise ConfigError(
+                f"PoseTracker: candidates must be a non-empty subset of "
+                f"{list(CANDIDATES)}; got {self.candidates!r}"
+            )
+        return names
+
+    def _data(self, X, matcher=None) -> dict:
+        data = {"odom": geometry.increments(odometry_poses(X, self.odometry))}
+        if matcher is not None:
+            out = matcher.transform(X)
+            data["match"] = out[
+                [f"{MATCH_TOPIC}.{f}" for f in ("dx", "dy", "dyaw")]
+            ].to_numpy()
+            data["ok"] = out[f"{MATCH_TOPIC}.ok"].to_numpy()
+        return data
+
+    @staticmethod
+    def _stamps(X) -> np.ndarray:
+        if STAMP in X.columns:
+            return X[STAMP].to_numpy(np.float64)
+        return np.arange(len(X), dtype=np.float64)
+
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit(self, X, y):
+        """Score every candidate on time-series folds, keep the best, refit it.
+
+        Parameters
+        ----------
+        X : pandas.DataFrame
+            Synchronized frame (laser and odometry topics), rows in time order.
+        y : array-like of shape (n, 3)
+            Target poses ``x, y, yaw`` (radians) on the rows of ``X``.
+
+        Returns
+        -------
+        self : PoseTracker
+        """
+        if not isinstance(X, pd.DataFrame):
+            raise RecordingError(
+                "PoseTracker needs a synchronized pandas.DataFrame, got "
+                f"{type(X).__name__}"
+            )
+        truth = np.asarray(y, np.float64)
+        if truth.shape != (len(X), 3) or not np.isfinite(truth).all():
+            raise RecordingError(
+                f"PoseTracker: y must be {len(X)} finite rows of x, y, yaw "
+                f"(radians); got shape {truth.shape}"
+            )
+        names = self._candidates()
+        blocks = np.array_split(np.arange(len(X)), self.n_splits + 1)
+        if min(len(b) for b in blocks) < 2 * self.window:
+            raise RecordingError(
+                f"PoseTracker: {len(X)} rows are too few for n_splits="
+                f"{self.n_splits} folds of at least {2 * self.window} rows "
+                f"(window={self.window})"
+            )
+        self.fit_seconds_ = {}
+        start = time.perf_counter()
+        matcher = None
+        if _NEEDS_MATCHING & set(names):
+            matcher = clone(self.matcher if self.matcher is not None else ScanMatcher())
+            matcher.set_params(odometry=self.odometry).fit(X)
+        data = self._data(X, matcher)
+        self.fit_seconds_["matching"] = time.perf_counter() - start
+        start = time.perf_counter()
+        stamps = self._stamps(X)
+        self.cv_results_ = {}
+        for name in names:
+            folds = []
+            for i in range(1, len(blocks)):
+                train, val = np.concatenate(blocks[:i]), blocks[i]
+                method = _Method(name, self.window, self.alpha).fit(data, truth, train)
+                poses = geometry.integrate(truth[val[0]], method.increments(data, val))
+                folds.append(
+                    relation_score(
+                        stamps[val],
+                        truth[val],
+                        poses,
+                        self.horizons,
+                        self.rotation_weight,
+                    )
+                )
+            self.cv_results_[name] = {
+                "score": float(np.mean([f["score"] for f in folds])),
+                "fold_scores": [f["score"] for f in folds],
+                "folds": folds,
+            }
+        # Ties go to the earlier (simpler) candidate: odometry first.
+        self.selected_ = min(names, key=lambda c: self.cv_results_[c]["score"])
+        self.method_ = _Method(self.selected_, self.window, self.alpha).fit(
+            data, truth, np.arange(len(X))
+        )
+        self.correction_ = self.method_.summary()
+        self.matcher_ = matcher if self.selected_ in _NEEDS_MATCHING else None
+        self.fit_seconds_["selection"] = time.perf_counter() - start
+        self.n_features_in_ = X.shape[1]
+        self.feature_names_in_ = np.asarray(X.columns, dtype=object)
+        return self
+
+    def predict_increments(self, X) -> np.ndarray:
+        """Body-frame increments ``dx, dy, dyaw`` of every row (row 0: zero)."""
+        check_is_fitted(self)
+        data = self._data(X, self.matcher_)
+        return self.method_.increments(data, np.arange(len(X)))
+
+    def predict(self, X, start=None) -> np.ndarray:
+        """Poses ``x, y, yaw`` (radians) integrated from ``start``.
+
+        Parameters
+        ----------
+        X : pandas.DataFrame
+            Synchronized frame, rows in time order (one run).
+        start : array-like of shape (3,) or None, default=None
+            Pose of row 0; None is the odometry pose of row 0 (the result is
+            then in the odometry's frame).
+
+        Returns
+        -------
+        poses : ndarray of shape (n, 3)
+        """
+        check_is_fitted(self)
+        if start is None:
+            start = odometry_poses(X.iloc[:1], self.odometry)[0]
+        return geometry.integrate(start, self.predict_increments(X))
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.two_d_array = False
+        tags.target_tags.multi_output = True
+        return tags
