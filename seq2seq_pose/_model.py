@@ -21,6 +21,7 @@ from sklearn.base import BaseEstimator, _fit_context, clone
 from sklearn.utils._param_validation import HasMethods, InvalidParameterError
 from sklearn.utils.validation import check_is_fitted
 
+from . import geometry
 from ._angles import wrap_angle
 from ._validation import (
     GROUND_TRUTH_FIELDS,
@@ -31,7 +32,6 @@ from ._validation import (
     real_values,
     split_column,
 )
-from . import geometry
 from .exceptions import DataWarning, RecordingError, Seq2SeqPoseError
 
 TARGET = "target"  # topic name of the targets inside the synchronized frame

@@ -32,16 +32,14 @@ PRESETS = ("thesis", "best")
 _THESIS_BEAMS = 100
 
 
+def _beams(frame) -> int:
+    return sum(str(c).startswith(LASER_PREFIX) for c in frame.columns)
+
+
 def _lasers(rec: dict) -> list[str]:
     """Laser topics, the one with most beams first (ties: most messages)."""
     lasers = [t for t, f in rec.items() if is_laser_frame(f)]
-    return sorted(
-        lasers,
-        key=lambda t: (
-            -sum(str(c).startswith(LASER_PREFIX) for c in rec[t].columns),
-            -len(rec[t]),
-        ),
-    )
+    return sorted(lasers, key=lambda t: (-_beams(rec[t]), -len(rec[t])))
 
 
 def _odometry(rec: dict, exclude) -> str:

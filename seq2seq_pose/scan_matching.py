@@ -45,8 +45,8 @@ from ._validation import (
     column,
     is_range_field,
     laser_topics,
-    split_column,
     require_columns,
+    split_column,
     topic_columns,
 )
 from .exceptions import ConfigError, RecordingError
