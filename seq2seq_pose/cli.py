@@ -533,7 +533,7 @@ def _fit(args) -> int:
     source = None
     if args.ground_truth:
         truth, note, topic = _load_ground_truth(args.ground_truth, recording, args.bag)
-        if topic is not None:
+        if topic is not None and topic != "odom":  # not an input any more
             recording.pop(topic)
         _check_overlap(truth, recording, args.ground_truth, args.bag)
         recording["ground_truth"] = truth

@@ -104,7 +104,7 @@ def test_fit_predict_evaluate_round_trip(fitted, bag, tmp_path):
     write_tum(gt, truth["stamp"], truth[["x", "y", "yaw"]])
     result = run("evaluate", "--poses", str(poses), "--ground-truth", str(gt))
     assert result.returncode == 0, result.stderr
-    assert "ATE (m)" in result.stdout
+    assert "ATE RMSE (m)" in result.stdout
 
 
 def test_missing_bag(tmp_path):
