@@ -7,19 +7,20 @@ fitted with ``SyncTopics(method="previous")`` and causal filters (see
 ``geometry_msgs/PoseStamped`` per message of the reference topic (``scan2``)
 on ``~pose``.
 
-Fit and save the model offline first, e.g.::
+Fit and save the model offline first, in the safe model format (a zip that
+:func:`~seq2seq_pose.load_model` reads without running pickled code), e.g.::
 
     model = PoseModel(sync=SyncTopics(method="previous"),
                       orientation=make_orientation_pipeline(model__causal=True),
                       position=make_position_pipeline(model__causal=True)).fit(run)
-    joblib.dump(model, "model.joblib")
+    save_model(model, "model.zip")
 
 then, with a ROS 1 master running (``roscore``) and the robot (or
 ``rosbag play``) publishing ``/scan``, ``/scan2`` and ``/odom``::
 
-    rosrun <your_package> ros_node.py _model:=model.joblib _frame_id:=odom
+    rosrun <your_package> ros_node.py _model:=model.zip _frame_id:=odom
 
-or ``python examples/ros_node.py _model:=model.joblib`` in a sourced ROS
+or ``python examples/ros_node.py _model:=model.zip`` in a sourced ROS
 environment. The topic names of the model (``scan``, ``scan2``, ``odom``)
 are mapped to ROS topics by ``TOPICS`` below; remap them as usual
 (``scan2:=/rear_laser/scan``). Callbacks run in rospy's threads, one per
@@ -61,17 +62,16 @@ def odom_fields(msg) -> dict:
 
 
 def main() -> None:
-    import joblib
     import rospy
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import LaserScan
 
-    from seq2seq_pose import StreamingPoseEstimator
+    from seq2seq_pose import StreamingPoseEstimator, load_model
     from seq2seq_pose._angles import yaw_to_quat
 
     rospy.init_node("seq2seq_pose")
-    model = joblib.load(rospy.get_param("~model", "model.joblib"))
+    model = load_model(rospy.get_param("~model", "model.zip"))
     frame_id = rospy.get_param("~frame_id", "odom")
     estimator = StreamingPoseEstimator(model)
     publisher = rospy.Publisher("~pose", PoseStamped, queue_size=10)
