@@ -583,6 +583,9 @@ def _fit(args) -> int:
     began = time.perf_counter()
     model.fit(recording)
     print(f"fitted in {time.perf_counter() - began:.1f} s")
+    selected = _selected(model)
+    if selected is not None:
+        print(f"preset {args.preset}: selected {selected}")
     if source is not None:
         line = _training_check(model, recording, recording["ground_truth"])
         if line:
@@ -599,6 +602,15 @@ def _fit(args) -> int:
         save_model(model, tmp, metadata=metadata)
     print(f"model: {model_path}")
     return 0
+
+
+def _selected(model):
+    """What a self-tuning model chose (``selected_`` of it or of its pipelines)."""
+    for owner in (model, getattr(model, "pose_", None)):
+        selected = getattr(owner, "selected_", None)
+        if selected is not None:
+            return selected
+    return None
 
 
 def _pose_frame(frame):
@@ -720,6 +732,8 @@ def _relation_figures(poses, relations, args, label) -> dict:
 
 
 def _truth_figures(poses, truth, align: bool, label: str) -> dict:
+    """Errors against the ground truth at the poses' stamps (inside its span);
+    with ``align``, of the poses SE(2)-aligned on it (x, y and yaw)."""
     from . import metrics
 
     inside = (poses["stamp"] >= truth["stamp"].iloc[0]) & (
@@ -729,8 +743,11 @@ def _truth_figures(poses, truth, align: bool, label: str) -> dict:
     if len(est) == 0:
         raise CommandError("no pose lies within the span of the ground truth")
     ref = _interp_poses(est["stamp"].to_numpy(), truth)
-    xy, true_xy = est[["x", "y"]].to_numpy(), ref[["x", "y"]].to_numpy()
-    ate = metrics.ate(true_xy, xy, align=align)
+    values = est[["x", "y", "yaw"]].to_numpy()
+    if align:
+        values = metrics.align_se2(values, ref[["x", "y"]].to_numpy()).aligned
+    xy, true_xy = values[:, :2], ref[["x", "y"]].to_numpy()
+    ate = metrics.ate(true_xy, xy)
     return {
         "label": label,
         "count": int(len(est)),
@@ -739,7 +756,7 @@ def _truth_figures(poses, truth, align: bool, label: str) -> dict:
         "x_rmse_m": float(metrics.rmse(true_xy[:, 0], xy[:, 0])),
         "y_rmse_m": float(metrics.rmse(true_xy[:, 1], xy[:, 1])),
         "yaw_rmse_deg": float(
-            np.degrees(metrics.yaw_rmse(ref["yaw"].to_numpy(), est["yaw"].to_numpy()))
+            np.degrees(metrics.yaw_rmse(ref["yaw"].to_numpy(), values[:, 2]))
         ),
         "aligned": bool(align),
     }
@@ -784,10 +801,7 @@ def _format_truth(rows: list[dict]) -> str:
 
     first = rows[0]
     names = [
-        (
-            "ATE RMSE (m)" + (", SE(2)-aligned" if first["aligned"] else ""),
-            "ate_rmse_m",
-        ),
+        ("ATE RMSE (m)", "ate_rmse_m"),
         ("x RMSE (m)", "x_rmse_m"),
         ("y RMSE (m)", "y_rmse_m"),
         ("yaw RMSE (deg)", "yaw_rmse_deg"),
@@ -798,7 +812,12 @@ def _format_truth(rows: list[dict]) -> str:
             **{r["label"]: [f"{r[k]:.3f}" for _, k in names] for r in rows},
         }
     )
-    return f"poses compared with the ground truth: {first['count']}\n" + (
+    how = (
+        ", each SE(2)-aligned on it (--align)"
+        if first["aligned"]
+        else (" (not aligned: poses in another frame need --align)")
+    )
+    return f"poses compared with the ground truth: {first['count']}{how}\n" + (
         format_table(table)
     )
 

@@ -216,7 +216,7 @@ def test_evaluate_against_a_corrected_log_and_tolerance(run_files, tmp_path, cap
     )  # fmt: skip
     assert status == 0, err
     assert "relations scored: 132 of 132 (0 without" in out
-    assert "80 of 80 corrected poses" in out and "ATE RMSE (m), SE(2)-aligned" in out
+    assert "80 of 80 corrected poses" in out and "SE(2)-aligned on it (--align)" in out
     one_line_error(
         *main(capsys, *args, "--missing", "error")[::2], "132 of 132 relation(s)"
     )
