@@ -16,6 +16,7 @@ nav:
   - Data model and formats: data.md
   - Datasets: datasets.md
   - Command line: cli.md
+  - Your own robot: your-own-robot.md
   - Examples: examples.md
   - Benchmarks: benchmarks.md
   - Scaling out and robustness: robustness.md
