@@ -130,3 +130,15 @@ def test_nearly_constant_predictions_warn():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert not warn_if_constant(truth, truth)
+
+
+@pytest.mark.xfail(
+    reason="until PoseModel.targets converts pose topics with io.pose_frame_of",
+    strict=False,
+)
+def test_pose_model_takes_an_odometry_topic_as_ground_truth():
+    from seq2seq_pose import PoseModel
+
+    odom = odom_frame()
+    targets = PoseModel(ground_truth="truth_odom").targets({"truth_odom": odom})
+    np.testing.assert_allclose(targets["yaw"], np.linspace(0.0, 1.0, 5))
