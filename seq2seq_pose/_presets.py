@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from sklearn.base import clone
 
 from ._model import PoseModel
 from ._sync import SyncTopics
@@ -61,7 +62,7 @@ def _odometry(rec: dict, exclude) -> str:
     return candidates[0]
 
 
-def _ground_truth(rec: dict, ground_truth) -> str:
+def _ground_truth(rec: dict, ground_truth, preset: str) -> str:
     if ground_truth is not None:
         if ground_truth != "encoders" and ground_truth not in rec:
             raise RecordingError(
@@ -69,12 +70,14 @@ def _ground_truth(rec: dict, ground_truth) -> str:
                 f"recording (topics: {list(rec)})"
             )
         return ground_truth
-    for name in ("ground_truth", "encoders"):
+    # The thesis trains on the wheel odometry of the encoders (chapter 3).
+    order = ("encoders", "ground_truth") if preset == "thesis" else ("ground_truth",)
+    for name in order:
         if name in rec:
             return name
     raise RecordingError(
-        "make_model: the recording has neither a 'ground_truth' pose topic nor "
-        f"'encoders' to train on (topics: {list(rec)}); pass ground_truth=TOPIC"
+        f"make_model: the recording has no {' or '.join(map(repr, order))} topic "
+        f"to train on (topics: {list(rec)}); pass ground_truth=TOPIC"
     )
 
 
@@ -101,7 +104,9 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
           from the first ground-truth pose of the predicted recording.
     ground_truth : str or None, default=None
         Topic of the training targets (``x, y, yaw``), or ``"encoders"``; None
-        is ``ground_truth`` if the recording has it, else ``encoders``.
+        is, for ``"thesis"``, ``encoders`` if the recording has them (the
+        thesis's targets), else ``ground_truth``; for ``"best"``,
+        ``ground_truth``.
     random_state : int or None, default=None
         Seed of the networks (``"thesis"``).
 
@@ -133,7 +138,7 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
             "make_model: the recording has no laser topic (a frame with "
             f"{LASER_PREFIX}* columns); topics: {list(rec)}"
         )
-    truth = _ground_truth(rec, ground_truth)
+    truth = _ground_truth(rec, ground_truth, preset)
     odom = _odometry(rec, exclude={truth, "encoders", *lasers})
     if preset == "best":
         return _best(rec, lasers[0], odom, truth)
@@ -144,12 +149,24 @@ def _best(rec, laser, odom, truth) -> PoseModel:
     from .localization import PoseTracker
     from .scan_matching import ScanMatcher
 
-    range_max = float(rec[laser].attrs.get("range_max", 30.0))
-    matcher = ScanMatcher(scan=laser, odometry=odom, max_range=min(30.0, range_max))
+    attrs = rec[laser].attrs
+    mount = attrs.get("mount")
+    matcher = ScanMatcher(
+        scan=laser,
+        odometry=odom,
+        max_range=min(30.0, float(attrs.get("range_max", 30.0))),
+        mount=None if mount is None else tuple(float(v) for v in mount),
+    )
+    # Two settings, chosen on the training span: wide-then-narrow (0.2 m)
+    # registration suits a building seen across metres with poor odometry;
+    # narrow (0.1 m) registration from the odometry guess a small room seen
+    # closely with good odometry.
+    close = {"max_correspondence_distance": 0.1, "coarse": "when_poor"}
+    matchers = [matcher, clone(matcher).set_params(**close)]
     return PoseModel(
         # The odometry interpolated to each scan stamp, as in the benchmark.
         sync=SyncTopics(reference=laser, method="linear"),
-        pose=PoseTracker(matcher=matcher, odometry=odom),
+        pose=PoseTracker(matcher=matchers, odometry=odom),
         ground_truth=truth,
         inputs=[laser, odom],
     )
@@ -167,7 +184,7 @@ def _extent(rec, truth) -> float:
 def _thesis(rec, lasers, odom, truth, random_state) -> PoseModel:
     from .pipelines import make_orientation_pipeline, make_position_pipeline
 
-    if set(lasers) == {"scan", "scan2"} and odom == "odom" and truth == "encoders":
+    if set(lasers) == {"scan", "scan2"} and odom == "odom":
         # The thesis robot itself: every default is the thesis's.
         common, clip = {}, {}
     else:

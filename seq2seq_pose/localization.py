@@ -18,8 +18,9 @@ best it keeps the odometry:
   odometry where a registration is not trusted;
 - ``"learned"``: the matched increments with a learned linear correction from
   the matched and odometry increments (learning the residual of the matcher);
-- ``"fused"``: per axis, a learned convex blend of the matched and the
-  odometry increments.
+- ``"fused"``: a complementary filter, the odometry's motion pulled towards
+  the matched trajectory with a gain fitted on the training rows: smooth
+  odometry at short range, the matcher at long range.
 
 The corrections are fitted on windows of ``window`` rows: over a window, the
 relative motion of the targets is compared with that of the integrated
@@ -151,18 +152,16 @@ def odometry_between(odometry: pd.DataFrame, t0: float, t1: float) -> np.ndarray
     return geometry.relative(at[0], at[1])
 
 
-def _fit_correction(base, features, truth, window, alpha, mask=None):
+def _fit_correction(base, features, truth, window, alpha):
     """``A`` (3 x p) so that ``base + features @ A.T`` moves like ``truth``.
 
     Over each block of ``window`` rows, the relative motion of ``truth`` is
     compared with that of the integrated ``base`` increments; a correction
     ``delta_k = A f_k`` of row ``k`` moves the block's end (in the frame of
     its start) by ``J_k delta_k`` to first order, with ``J_k = [[R(phi),
-    perp(p_end - p_k)], [0, 0, 1]]``: linear in ``A``. ``mask`` (3 x p,
-    bool) fixes the other entries at 0.
+    perp(p_end - p_k)], [0, 0, 1]]``: linear in ``A``.
     """
     n, p = features.shape
-    mask = np.ones((3, p), bool) if mask is None else mask
     rows, rhs = [], []
     for a in range(0, n - window, window):
         b = a + window
@@ -186,55 +185,92 @@ def _fit_correction(base, features, truth, window, alpha, mask=None):
     if not rows:
         return np.zeros((3, p))
     D, e = np.vstack(rows), np.concatenate(rhs)
-    keep = mask.reshape(-1)
-    D = D[:, keep]
-    scale = np.sqrt((D**2).mean(axis=0)) + 1e-12
+    scale = np.sqrt((D**2).mean(axis=0))
+    scale[scale < 1e-12] = 1.0  # a feature that never moves (dy of a diff drive)
     Ds = D / scale
-    coef = np.linalg.solve(Ds.T @ Ds + alpha * len(e) * np.eye(Ds.shape[1]), Ds.T @ e)
-    A = np.zeros(3 * p)
-    A[keep] = coef / scale
-    return A.reshape(3, p)
+    gram = Ds.T @ Ds + alpha * len(e) * np.eye(Ds.shape[1])
+    coef = np.linalg.lstsq(gram, Ds.T @ e, rcond=None)[0]
+    return (coef / scale).reshape(3, p)
+
+
+_GAINS = (0.01, 0.03, 0.1, 0.3)  # of the complementary filter ("fused")
+
+
+def _complementary(odom, match, ok, gain):
+    """Increments of a complementary filter: odometry at short range, matching at long.
+
+    Each row moves the pose by the odometry increment, then pulls it by
+    ``gain`` of the way towards the matched chain (both chains start at the
+    same pose; rows whose registration was not trusted pull nothing): the
+    odometry's smooth short-range motion, the matcher's long-range drift.
+    """
+    n = len(odom)
+    fused, matched = np.zeros((n, 3)), geometry.integrate(np.zeros(3), match)
+    pose = np.zeros(3)
+    for k in range(1, n):
+        pose = geometry.compose(pose, odom[k])
+        if ok[k]:
+            pose = geometry.compose(pose, gain * geometry.relative(pose, matched[k]))
+        fused[k] = pose
+    return geometry.increments(fused)
 
 
 class _Method:
-    """One way to get increments: ``fit(rows)`` then ``increments(rows)``."""
+    """One way to get increments: ``fit(data, truth, rows)``, then
+    ``increments(data, rows)``."""
 
-    def __init__(self, name, window, alpha):
+    def __init__(self, name, window, alpha, horizons=(1.0, 10.0)):
         self.name, self.window, self.alpha = name, window, alpha
-        self.A = None
+        self.horizons = horizons
+        self.A, self.gain = None, None
 
     def _parts(self, data, rows):
         odom, match = data["odom"][rows], data.get("match")
         match = None if match is None else match[rows]
         if self.name == "odometry":
-            return odom, None, None
+            return odom, None
         if self.name == "calibrated odometry":
-            return odom, odom, None
+            return odom, odom
         if self.name == "scan matching":
-            return match, None, None
+            return match, None
         if self.name == "learned":
-            return match, np.hstack([match, odom]), None
-        # fused: odom + w (match - odom), one weight per axis
-        return odom, match - odom, np.eye(3, dtype=bool)
+            return match, np.hstack([match, odom])
+        return odom, None  # fused: the filter below
 
-    def fit(self, data, truth, rows):
-        base, features, mask = self._parts(data, rows)
+    def fit(self, data, truth, rows, stamps=None):
+        if self.name == "fused":
+            # The gain that scores best on the fitting rows themselves.
+            t = np.arange(len(rows), dtype=float) if stamps is None else stamps[rows]
+            scores = {}
+            for gain in _GAINS:
+                self.gain = gain
+                poses = geometry.integrate(truth[rows[0]], self.increments(data, rows))
+                scores[gain] = relation_score(t, truth[rows], poses, self.horizons)[
+                    "score"
+                ]
+            self.gain = min(scores, key=scores.get)
+            return self
+        base, features = self._parts(data, rows)
         if features is not None:
             self.A = _fit_correction(
-                base, features, truth[rows], self.window, self.alpha, mask
+                base, features, truth[rows], self.window, self.alpha
             )
-            if self.name == "fused":  # a convex blend: weights in [0, 1]
-                self.A = np.clip(self.A, 0.0, 1.0)
         return self
 
     def increments(self, data, rows):
-        base, features, _ = self._parts(data, rows)
+        if self.name == "fused":
+            return _complementary(
+                data["odom"][rows], data["match"][rows], data["ok"][rows], self.gain
+            )
+        base, features = self._parts(data, rows)
         if features is None:
             return base
         return base + features @ self.A.T
 
     def summary(self):
-        return None if self.A is None else np.round(self.A, 6).tolist()
+        if self.gain is not None:
+            return {"gain": self.gain}
+        return None if self.A is None else {"A": np.round(self.A, 6).tolist()}
 
 
 class PoseTracker(RegressorMixin, BaseEstimator):
@@ -242,9 +278,11 @@ class PoseTracker(RegressorMixin, BaseEstimator):
 
     Parameters
     ----------
-    matcher : ScanMatcher or None, default=None
+    matcher : ScanMatcher, list of ScanMatcher or None, default=None
         The scan matcher of the matching candidates; None is
-        ``ScanMatcher()``.
+        ``ScanMatcher()``. With several, every matching candidate is scored
+        with each (``"scan matching (matcher 1)"``, ...), so the matcher's
+        settings are chosen on the training span too.
     candidates : sequence of str or None, default=None
         Among :data:`CANDIDATES`; None is all of them.
     odometry : str, default="odom"
@@ -265,7 +303,8 @@ class PoseTracker(RegressorMixin, BaseEstimator):
     Attributes
     ----------
     selected_ : str
-        The candidate chosen (lowest mean validation score).
+        The candidate chosen (lowest mean validation score), with its matcher
+        index when several are given.
     cv_results_ : dict
         Per candidate: ``score`` (mean), ``fold_scores``, and the per-horizon
         errors of the folds.
@@ -294,7 +333,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
     """
 
     _parameter_constraints = {
-        "matcher": [HasMethods(["fit", "transform"]), None],
+        "matcher": [HasMethods(["fit", "transform"]), list, tuple, None],
         "candidates": [list, tuple, None],
         "odometry": [str],
         "n_splits": [Interval(Integral, 1, None, closed="left")],
@@ -337,6 +376,15 @@ class PoseTracker(RegressorMixin, BaseEstimator):
                 f"{list(CANDIDATES)}; got {self.candidates!r}"
             )
         return names
+
+    def _matchers(self) -> list:
+        if self.matcher is None:
+            return [ScanMatcher()]
+        if isinstance(self.matcher, (list, tuple)):
+            if not self.matcher:
+                raise ConfigError("PoseTracker: matcher=[] names no scan matcher")
+            return list(self.matcher)
+        return [self.matcher]
 
     def _data(self, X, matcher=None) -> dict:
         data = {"odom": geometry.increments(odometry_poses(X, self.odometry))}
@@ -390,42 +438,52 @@ class PoseTracker(RegressorMixin, BaseEstimator):
             )
         self.fit_seconds_ = {}
         start = time.perf_counter()
-        matcher = None
+        matchers = [None]
         if _NEEDS_MATCHING & set(names):
-            matcher = clone(self.matcher if self.matcher is not None else ScanMatcher())
-            matcher.set_params(odometry=self.odometry).fit(X)
-        data = self._data(X, matcher)
+            matchers = [
+                clone(m).set_params(odometry=self.odometry).fit(X)
+                for m in self._matchers()
+            ]
+        data = [self._data(X, m) for m in matchers]
         self.fit_seconds_["matching"] = time.perf_counter() - start
         start = time.perf_counter()
         stamps = self._stamps(X)
         self.cv_results_ = {}
+        options = {}  # label -> (candidate, matcher index)
         for name in names:
-            folds = []
-            for i in range(1, len(blocks)):
-                train, val = np.concatenate(blocks[:i]), blocks[i]
-                method = _Method(name, self.window, self.alpha).fit(data, truth, train)
-                poses = geometry.integrate(truth[val[0]], method.increments(data, val))
-                folds.append(
-                    relation_score(
-                        stamps[val],
-                        truth[val],
-                        poses,
-                        self.horizons,
-                        self.rotation_weight,
+            uses = range(len(matchers)) if name in _NEEDS_MATCHING else [0]
+            for j in uses:
+                label = name if len(uses) == 1 else f"{name} (matcher {j})"
+                options[label] = (name, j)
+                folds = []
+                for i in range(1, len(blocks)):
+                    train, val = np.concatenate(blocks[:i]), blocks[i]
+                    method = _Method(name, self.window, self.alpha, self.horizons)
+                    method.fit(data[j], truth, train, stamps)
+                    poses = geometry.integrate(
+                        truth[val[0]], method.increments(data[j], val)
                     )
-                )
-            self.cv_results_[name] = {
-                "score": float(np.mean([f["score"] for f in folds])),
-                "fold_scores": [f["score"] for f in folds],
-                "folds": folds,
-            }
+                    folds.append(
+                        relation_score(
+                            stamps[val],
+                            truth[val],
+                            poses,
+                            self.horizons,
+                            self.rotation_weight,
+                        )
+                    )
+                self.cv_results_[label] = {
+                    "score": float(np.mean([f["score"] for f in folds])),
+                    "fold_scores": [f["score"] for f in folds],
+                    "folds": folds,
+                }
         # Ties go to the earlier (simpler) candidate: odometry first.
-        self.selected_ = min(names, key=lambda c: self.cv_results_[c]["score"])
-        self.method_ = _Method(self.selected_, self.window, self.alpha).fit(
-            data, truth, np.arange(len(X))
-        )
+        self.selected_ = min(options, key=lambda c: self.cv_results_[c]["score"])
+        name, j = options[self.selected_]
+        self.method_ = _Method(name, self.window, self.alpha, self.horizons)
+        self.method_.fit(data[j], truth, np.arange(len(X)), stamps)
         self.correction_ = self.method_.summary()
-        self.matcher_ = matcher if self.selected_ in _NEEDS_MATCHING else None
+        self.matcher_ = matchers[j] if name in _NEEDS_MATCHING else None
         self.fit_seconds_["selection"] = time.perf_counter() - start
         self.n_features_in_ = X.shape[1]
         self.feature_names_in_ = np.asarray(X.columns, dtype=object)

@@ -161,6 +161,19 @@ class _Registration:
         self.key_pose = self.pose.copy()
 
     def step(self, ranges: np.ndarray, odometry_increment: np.ndarray):
+        """Register one scan: its base-frame increment, inlier share, trust."""
+        mount = self.p["mount"]
+        laser_guess = geometry.compose(
+            geometry.compose(geometry.inverse(mount), odometry_increment), mount
+        )
+        increment, inliers, ok = self._step(ranges, laser_guess)
+        # The laser's motion, seen from the base: mount (+) u (+) mount^-1.
+        base = geometry.compose(
+            geometry.compose(mount, increment), geometry.inverse(mount)
+        )
+        return base, inliers, ok
+
+    def _step(self, ranges: np.ndarray, odometry_increment: np.ndarray):
         p = self.p
         points = self._points(np.asarray(ranges, np.float64))
         if self.pose is None:  # first row: the map starts here
@@ -175,33 +188,43 @@ class _Registration:
                 points, p["downsampling"], num_neighbors=10
             )
             target, tree = self.map
-            start = _lift(guess)
-            if p["coarse_distance"]:
-                start = self.sg.align(
+
+            def align(start, distance):
+                return self.sg.align(
                     target,
                     source,
                     tree,
                     start,
                     registration_type=p["registration"],
-                    max_correspondence_distance=p["coarse_distance"],
+                    max_correspondence_distance=distance,
                     max_iterations=p["max_iterations"],
-                ).T_target_source
-            result = self.sg.align(
-                target,
-                source,
-                tree,
-                start,
-                registration_type=p["registration"],
-                max_correspondence_distance=p["max_correspondence_distance"],
-                max_iterations=p["max_iterations"],
-            )
+                )
+
+            fine = p["max_correspondence_distance"]
+            if p["coarse"] == "always" and p["coarse_distance"]:
+                start = align(_lift(guess), p["coarse_distance"]).T_target_source
+                result = align(start, fine)
+            else:
+                result = align(_lift(guess), fine)
+                poor = (
+                    result.num_inliers / max(source.size(), 1) < p["min_inlier_ratio"]
+                )
+                if p["coarse"] == "when_poor" and p["coarse_distance"] and poor:
+                    # A poor guess: pull it in with wide correspondences first.
+                    start = align(_lift(guess), p["coarse_distance"]).T_target_source
+                    result = align(start, fine)
             matched = geometry.from_matrix(result.T_target_source)
             correction = geometry.relative(guess, matched)
             inliers = result.num_inliers / max(source.size(), 1)
+            residual = np.sqrt(result.error / max(result.num_inliers, 1))
             max_shift, max_turn = p["max_correction"]
             ok = bool(
                 result.converged
                 and inliers >= p["min_inlier_ratio"]
+                # Points scattered at random also find neighbours within the
+                # distance, but their residuals fill it evenly (rms ~0.7 x it);
+                # a registered structure leaves the sensor noise.
+                and residual <= p["max_residual"] * fine
                 and np.hypot(*correction[:2]) <= max_shift
                 and abs(correction[2]) <= max_turn
             )
@@ -242,7 +265,11 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
         Voxel size (m) of the scan and map points.
     coarse_distance : float, default=1.5
         Correspondence distance (m) of a first, wide registration from the
-        odometry guess; 0 skips it.
+        odometry guess, which pulls in a poor guess; 0 never does it.
+    coarse : {"always", "when_poor"}, default="always"
+        Whether the wide registration always comes first, or only when the
+        narrow one from the guess finds too few inliers (wide
+        correspondences in a small room can bias the result).
     max_correspondence_distance : float, default=0.2
         Correspondence distance (m) of the final registration; also the
         distance within which a point counts as an inlier.
@@ -255,12 +282,21 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
         becomes a keyframe.
     min_inlier_ratio : float, default=0.6
         Share of the scan's points that must find a map point.
+    max_residual : float, default=0.4
+        Largest root-mean-square residual of the inliers, as a share of
+        ``max_correspondence_distance``, of a trusted registration.
     max_correction : tuple of 2 float, default=(1.0, 0.6)
         Largest correction (m, rad) of the odometry guess that is trusted.
     reset_after : int, default=3
         Untrusted rows in a row after which the map restarts.
     max_iterations : int, default=30
         Iterations of each registration.
+    mount : tuple of 3 float or None, default=None
+        The laser's pose ``(x, y, yaw)`` in the base frame (m, rad), so that
+        the matched laser motion becomes the base's; None is the base's own
+        origin (as for the Freiburg recordings, whose laser poses are the
+        robot's). :func:`~seq2seq_pose.make_model` passes the laser frame's
+        ``attrs["mount"]`` when it has one.
 
     Attributes
     ----------
@@ -294,15 +330,18 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
         "registration": [StrOptions({"ICP", "GICP", "PLANE_ICP"})],
         "downsampling": [Interval(Real, 0, None, closed="neither")],
         "coarse_distance": [Interval(Real, 0, None, closed="left")],
+        "coarse": [StrOptions({"always", "when_poor"})],
         "max_correspondence_distance": [Interval(Real, 0, None, closed="neither")],
         "max_range": [Interval(Real, 0, None, closed="neither")],
         "keyframes": [Interval(Integral, 1, None, closed="left")],
         "keyframe_distance": [Interval(Real, 0, None, closed="left")],
         "keyframe_angle": [Interval(Real, 0, None, closed="left")],
         "min_inlier_ratio": [Interval(Real, 0, 1, closed="both")],
+        "max_residual": [Interval(Real, 0, 1, closed="right")],
         "max_correction": [tuple, list],
         "reset_after": [Interval(Integral, 1, None, closed="left")],
         "max_iterations": [Interval(Integral, 1, None, closed="left")],
+        "mount": [tuple, list, None],
     }
 
     def __init__(
@@ -313,37 +352,45 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
         registration="ICP",
         downsampling=0.05,
         coarse_distance=1.5,
+        coarse="always",
         max_correspondence_distance=0.2,
         max_range=30.0,
         keyframes=10,
         keyframe_distance=0.3,
         keyframe_angle=0.1745,
         min_inlier_ratio=0.6,
+        max_residual=0.4,
         max_correction=(1.0, 0.6),
         reset_after=3,
         max_iterations=30,
+        mount=None,
     ):
         self.scan = scan
         self.odometry = odometry
         self.registration = registration
         self.downsampling = downsampling
         self.coarse_distance = coarse_distance
+        self.coarse = coarse
         self.max_correspondence_distance = max_correspondence_distance
         self.max_range = max_range
         self.keyframes = keyframes
         self.keyframe_distance = keyframe_distance
         self.keyframe_angle = keyframe_angle
         self.min_inlier_ratio = min_inlier_ratio
+        self.max_residual = max_residual
         self.max_correction = max_correction
         self.reset_after = reset_after
         self.max_iterations = max_iterations
+        self.mount = mount
 
     def _params(self) -> dict:
-        return {
+        params = {
             name: getattr(self, name)
             for name in self._parameter_constraints
             if name not in ("scan", "odometry")
         }
+        params["mount"] = np.zeros(3) if self.mount is None else self.mount_
+        return params
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y=None):
@@ -372,6 +419,14 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
                 "ScanMatcher: max_correction must be (metres, radians); got "
                 f"{self.max_correction!r}"
             )
+        if self.mount is not None:
+            mount = np.asarray(self.mount, np.float64)
+            if mount.shape != (3,) or not np.isfinite(mount).all():
+                raise ConfigError(
+                    "ScanMatcher: mount must be 3 finite numbers (x, y, yaw); got "
+                    f"{self.mount!r}"
+                )
+            self.mount_ = mount
         _backend()
         lasers = laser_topics(X.columns)
         if self.scan is None:

@@ -491,6 +491,8 @@ def _laser(traj, room: Room, stamps, topic: str, opts, rng) -> pd.DataFrame:
         copy=False,  # a fresh array: no need for pandas' defensive copy
     )
     frame.attrs.update(geometry)
+    # The laser's pose in the base frame (x, y, yaw), for scan matching.
+    frame.attrs["mount"] = (float(mx), float(my), float(myaw))
     return frame
 
 

@@ -1,0 +1,326 @@
+"""Scan matching, PoseTracker and make_model: motion-based localization."""
+
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+
+from seq2seq_pose import (
+    ConfigError,
+    DataWarning,
+    PoseTracker,
+    RecordingError,
+    ScanMatcher,
+    SyncTopics,
+    geometry,
+    make_model,
+)
+from seq2seq_pose.datasets import make_monarch_run, split_recording
+from seq2seq_pose.localization import (
+    CANDIDATES,
+    _fit_correction,
+    odometry_between,
+    relation_score,
+)
+
+TRUTH = ["ground_truth.x", "ground_truth.y", "ground_truth.yaw"]
+
+
+@pytest.fixture(scope="module")
+def run():
+    return make_monarch_run(duration=40.0, trajectory="train", random_state=3)
+
+
+@pytest.fixture(scope="module")
+def frame(run):
+    topics = {t: run[t] for t in ("scan", "odom", "ground_truth")}
+    return SyncTopics(reference="scan", method="linear").fit_transform(topics)
+
+
+@pytest.fixture(scope="module")
+def matched(run, frame):
+    mount = run["scan"].attrs["mount"]
+    return ScanMatcher(scan="scan", mount=mount).fit(frame).transform(frame)
+
+
+# --- geometry --------------------------------------------------------------
+
+
+def test_integrate_inverts_increments():
+    rng = np.random.default_rng(0)
+    poses = np.column_stack(
+        [rng.normal(size=(50, 2)).cumsum(0), geometry.wrap_angle(rng.normal(size=50))]
+    )
+    back = geometry.integrate(poses[0], geometry.increments(poses))
+    np.testing.assert_allclose(back[:, :2], poses[:, :2], atol=1e-9)
+    np.testing.assert_allclose(
+        geometry.angle_difference(back[:, 2], poses[:, 2]), 0, atol=1e-9
+    )
+
+
+def test_compose_inverse_is_identity():
+    p = np.array([[1.0, -2.0, 2.5], [0.3, 0.1, -3.0]])
+    np.testing.assert_allclose(
+        geometry.compose(p, geometry.inverse(p)), np.zeros((2, 3)), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        geometry.from_matrix(geometry.to_matrix(p)), p, atol=1e-12
+    )
+
+
+# --- ScanMatcher -----------------------------------------------------------
+
+
+def test_scan_matcher_follows_the_true_motion(frame, matched):
+    truth = geometry.increments(frame[TRUTH].to_numpy())
+    got = matched[["match.dx", "match.dy", "match.dyaw"]].to_numpy()
+    assert matched["match.ok"].mean() > 0.95
+    # millimetres per row at 20 Hz
+    assert np.median(np.abs(got - truth)[1:, :2]) < 0.01
+    assert np.median(np.abs(got - truth)[1:, 2]) < np.radians(0.5)
+    assert list(matched.columns) == list(
+        ScanMatcher(scan="scan").fit(frame).get_feature_names_out()
+    )
+
+
+def test_scan_matcher_mount_turns_laser_motion_into_base_motion(run, frame, matched):
+    truth = geometry.increments(frame[TRUTH].to_numpy())
+    unmounted = ScanMatcher(scan="scan").fit(frame).transform(frame)
+    # The front laser sits 0.3 m ahead: a turn moves it sideways.
+    turning = np.abs(truth[:, 2]) > np.radians(1.0)
+    assert turning.sum() > 50
+    err_mounted = np.abs(matched["match.dy"] - truth[:, 1])[turning].mean()
+    err_unmounted = np.abs(unmounted["match.dy"] - truth[:, 1])[turning].mean()
+    assert err_mounted < 0.5 * err_unmounted
+
+
+def test_scan_matcher_falls_back_to_odometry_where_the_laser_sees_nothing(frame):
+    blind = frame.copy()
+    beams = [c for c in frame.columns if c.startswith("scan.range_")]
+    dark = slice(300, 340)
+    blind.loc[blind.index[dark], beams] = 60.0  # range_max: no return
+    out = ScanMatcher(scan="scan").fit(blind).transform(blind)
+    ok = out["match.ok"].to_numpy()
+    assert ok[dark].sum() == 0 and ok[:300].mean() > 0.95 and ok[360:].mean() > 0.95
+    np.testing.assert_allclose(
+        out[["match.dx", "match.dy", "match.dyaw"]].to_numpy()[dark],
+        out[["odom.dx", "odom.dy", "odom.dyaw"]].to_numpy()[dark],
+        atol=1e-9,
+    )
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ({"scan": "nope"}, "not a laser topic"),
+        ({"mount": (0.0, 1.0)}, "mount must be 3 finite numbers"),
+        ({"max_correction": (1.0,)}, "max_correction"),
+        ({"odometry": "wheels"}, "missing column"),
+    ],
+)
+def test_scan_matcher_bad_parameters_are_named(frame, params, message):
+    with pytest.raises((RecordingError, ConfigError), match=message):
+        ScanMatcher(**{"scan": "scan", **params}).fit(frame)
+
+
+def test_scan_matcher_needs_one_laser_or_a_name(run):
+    topics = {t: run[t] for t in ("scan", "scan2", "odom")}
+    two = SyncTopics(reference="scan2").fit_transform(topics)
+    with pytest.raises(RecordingError, match="exactly one laser"):
+        ScanMatcher().fit(two)
+    with pytest.raises(RecordingError, match="synchronized pandas.DataFrame"):
+        ScanMatcher().fit(two.to_numpy())
+
+
+# --- PoseTracker -----------------------------------------------------------
+
+
+def test_relation_score_is_zero_for_the_truth_and_grows_with_drift():
+    t = np.arange(200.0)
+    truth = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
+    drift = truth.copy()
+    drift[:, 2] = 0.001 * t
+    assert relation_score(t, truth, truth)["score"] == 0.0
+    assert relation_score(t, truth, drift)["score"] > 0.01
+
+
+def test_fit_correction_recovers_a_known_odometry_error():
+    rng = np.random.default_rng(1)
+    n = 2000
+    truth_u = np.column_stack(
+        [rng.uniform(0.0, 0.05, n), np.zeros(n), rng.normal(0.0, 0.02, n)]
+    )
+    truth_u[0] = 0
+    odom = truth_u.copy()
+    odom[:, 0] /= 1.1  # 10 % short
+    odom[:, 2] /= 0.9  # turns overestimated
+    truth = geometry.integrate(np.zeros(3), truth_u)
+    A = _fit_correction(odom, odom, truth, window=20, alpha=0.0)
+    np.testing.assert_allclose(np.diag(A), [0.1, 0.0, -0.1], atol=0.01)
+
+
+def test_odometry_between_interpolates_the_odometry():
+    odom = pd.DataFrame(
+        {
+            "stamp": [0.0, 1.0, 2.0],
+            "x": [0.0, 1.0, 1.0],
+            "y": 0.0,
+            "yaw": [0.0, 0.0, np.pi / 2],
+        }
+    )
+    np.testing.assert_allclose(odometry_between(odom, 0.5, 1.0), [0.5, 0.0, 0.0])
+    np.testing.assert_allclose(
+        odometry_between(odom, 1.0, 2.0), [0.0, 0.0, np.pi / 2], atol=1e-12
+    )
+
+
+def _biased(frame, rate):
+    """Odometry whose heading drifts by ``rate`` rad per row."""
+    out = frame.copy()
+    odom = geometry.integrate(
+        np.zeros(3),
+        geometry.increments(
+            out[["odom.x", "odom.y"]]
+            .assign(
+                yaw=np.arctan2(
+                    2 * out["odom.qw"] * out["odom.qz"], 1 - 2 * out["odom.qz"] ** 2
+                )
+            )
+            .to_numpy()
+        )
+        + [0.0, 0.0, rate],
+    )
+    out["odom.x"], out["odom.y"] = odom[:, 0], odom[:, 1]
+    out["odom.qz"], out["odom.qw"] = np.sin(odom[:, 2] / 2), np.cos(odom[:, 2] / 2)
+    out["odom.qx"] = out["odom.qy"] = 0.0
+    return out
+
+
+def test_pose_tracker_prefers_matching_over_drifting_odometry(run, frame):
+    X = _biased(frame, np.radians(0.2))  # 4 deg/s of heading drift
+    y = X[TRUTH].to_numpy()
+    mount = run["scan"].attrs["mount"]
+    tracker = PoseTracker(
+        matcher=ScanMatcher(scan="scan", mount=mount),
+        candidates=["odometry", "scan matching"],
+        horizons=(1.0, 5.0),
+    ).fit(X, y)
+    assert tracker.selected_ == "scan matching"
+    assert set(tracker.cv_results_) == {"odometry", "scan matching"}
+    poses = tracker.predict(X, start=y[0])
+    np.testing.assert_allclose(poses[0], y[0])
+    drift = geometry.integrate(y[0], geometry.increments(X[TRUTH].to_numpy()))
+    assert np.abs(poses - drift)[:, :2].max() < 0.5
+
+
+def test_pose_tracker_keeps_odometry_when_scans_are_useless(frame):
+    # Random clutter registers "well" (dense points always have neighbours):
+    # only the time-series validation can tell that it is worse.
+    X = frame.copy()
+    beams = [c for c in X.columns if c.startswith("scan.range_")]
+    X[beams] = np.random.default_rng(2).uniform(0.1, 5.0, size=(len(X), len(beams)))
+    y = X[TRUTH].to_numpy()
+    tracker = PoseTracker(
+        matcher=ScanMatcher(scan="scan"),
+        candidates=["odometry", "scan matching"],
+        horizons=(1.0, 5.0),
+    ).fit(X, y)
+    assert tracker.selected_ == "odometry"
+    assert tracker.matcher_ is None
+
+
+def test_pose_tracker_clones_and_checks_its_inputs(frame):
+    tracker = PoseTracker(candidates=["odometry"], n_splits=2)
+    assert clone(tracker).get_params()["n_splits"] == 2
+    with pytest.raises(ConfigError, match="candidates"):
+        PoseTracker(candidates=["magic"]).fit(frame, frame[TRUTH].to_numpy())
+    with pytest.raises(RecordingError, match="finite rows"):
+        PoseTracker(candidates=["odometry"]).fit(frame, np.zeros((3, 3)))
+    with pytest.raises(RecordingError, match="too few"):
+        PoseTracker(candidates=["odometry"], window=500).fit(
+            frame, frame[TRUTH].to_numpy()
+        )
+    assert set(CANDIDATES) >= {"odometry", "scan matching", "fused"}
+
+
+# --- make_model ------------------------------------------------------------
+
+
+def _blind(recording):
+    """A copy whose ground truth holds only its first pose (a known start)."""
+    out = {
+        k: (v.iloc[:1].copy() if k == "ground_truth" else v)
+        for k, v in recording.items()
+    }
+    for k in out:
+        out[k].attrs = dict(recording[k].attrs)
+    return out
+
+
+def test_make_model_best_starts_from_the_first_ground_truth_pose(run):
+    train, test = split_recording(run, 0.6, reference="scan")
+    model = make_model(train, preset="best")
+    model.pose.set_params(horizons=(1.0, 5.0))
+    model.fit(train)
+    assert model.selected_ == model.pose_.selected_
+    poses = model.predict(_blind(test))
+    assert list(poses.columns) == ["stamp", "x", "y", "yaw"]
+    first = test["ground_truth"].iloc[0]
+    assert abs(poses["stamp"].iloc[0] - first["stamp"]) < 0.1
+    np.testing.assert_allclose(poses[["x", "y"]].iloc[0], first[["x", "y"]], atol=0.05)
+    truth = test["ground_truth"]
+    x = np.interp(poses["stamp"], truth["stamp"], truth["x"])
+    assert np.sqrt(np.mean((poses["x"] - x) ** 2)) < 0.2
+
+
+def test_make_model_best_without_ground_truth_warns_and_uses_odometry(run):
+    train, test = split_recording(run, 0.6, reference="scan")
+    model = make_model(train, preset="best")
+    model.set_params(pose__candidates=["odometry"], pose__horizons=(1.0,))
+    model.fit(train)
+    no_truth = {k: v for k, v in test.items() if k != "ground_truth"}
+    with pytest.warns(DataWarning, match="are in its frame"):
+        poses = model.predict(no_truth)
+    assert np.isfinite(poses[["x", "y", "yaw"]].to_numpy()).all()
+
+
+def test_make_model_thesis_configures_itself_from_the_recording(run):
+    thesis = make_model(run)  # the thesis robot: the thesis defaults
+    assert thesis.ground_truth == "encoders"
+    assert thesis.sync.reference == "scan2"
+    assert thesis.orientation.get_params()["select__features"] == "thesis"
+    single = {
+        "scan": run["scan"],
+        "odom": run["odom"],
+        "ground_truth": run["ground_truth"],
+    }
+    model = make_model(single, preset="thesis", random_state=0)
+    params = model.position.get_params()
+    assert params["decimate__steps"] == {"scan": 7}
+    assert params["select__features"][0] == "scan.range_*"
+    assert "stamp" in params["select__features"]  # thesis eq. 3.6
+    assert params["model__estimator__target_clip"] >= 999
+    assert model.inputs == ["scan", "odom"]
+
+
+@pytest.mark.parametrize(
+    "recording, kwargs, message",
+    [
+        ("no_laser", {}, "no laser topic"),
+        ("ok", {"preset": "magic"}, "preset must be one of"),
+        ("ok", {"ground_truth": "mocap"}, "not a topic"),
+        ("no_truth", {"preset": "best"}, "no 'ground_truth' topic"),
+    ],
+)
+def test_make_model_bad_input_is_named(run, recording, kwargs, message):
+    rec = {
+        "ok": run,
+        "no_laser": {"odom": run["odom"], "ground_truth": run["ground_truth"]},
+        "no_truth": {"scan": run["scan"], "odom": run["odom"]},
+    }[recording]
+    with pytest.raises((RecordingError, ConfigError), match=message):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            make_model(rec, **kwargs)
