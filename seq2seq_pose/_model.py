@@ -163,7 +163,12 @@ class PoseModel(BaseEstimator):
                 f"ground_truth={self.ground_truth!r}: no such topic "
                 f"(topics present: {list(rec)})"
             )
+        from .io import pose_frame_of
+
         frame = rec[self.ground_truth]
+        if "yaw" not in frame.columns and {"x", "y"} <= set(frame.columns):
+            # An Odometry or PoseStamped topic: yaw from its quaternion.
+            return pose_frame_of(frame, f"topic {self.ground_truth!r}")
         missing = [f for f in GROUND_TRUTH_FIELDS if f not in frame.columns]
         if missing:
             raise RecordingError(

@@ -132,10 +132,6 @@ def test_nearly_constant_predictions_warn():
         assert not warn_if_constant(truth, truth)
 
 
-@pytest.mark.xfail(
-    reason="until PoseModel.targets converts pose topics with io.pose_frame_of",
-    strict=False,
-)
 def test_pose_model_takes_an_odometry_topic_as_ground_truth():
     from seq2seq_pose import PoseModel
 
