@@ -112,8 +112,8 @@ def describe_recording(path) -> dict:
     >>> log = files("seq2seq_pose.datasets") / "data/mit_csail/mit-csail.clf.gz"
     >>> info = describe_recording(log)
     >>> info["format"], [t["key"] for t in info["topics"]], info["messages_by_type"]
-    ('CARMEN log', ['odom', 'scan'], {'FLASER': 1988})
-    >>> info["topics"][1]["laser"]["beams"]
+    ('CARMEN log', ['scan', 'odom'], {'FLASER': 1988})
+    >>> info["topics"][0]["laser"]["beams"]
     361
     """
     path = Path(os.fspath(path))
