@@ -76,7 +76,8 @@ def _build_parser() -> argparse.ArgumentParser:
         "--ground-truth",
         help="the training targets: a corrected CARMEN log of the same run "
         "(matched to the scans by ranges), a TUM file, a CSV of poses "
-        "(stamp, x, y, yaw) or a topic of the recording (PoseStamped, Odometry); "
+        "(stamp, x, y, yaw), another bag (BAG or BAG:TOPIC) or a topic of the "
+        "recording (PoseStamped, Odometry); "
         "default: the recording's ground_truth or encoders topic",
     )
     _window_options(fit, "train")
@@ -380,12 +381,12 @@ def _load_ground_truth(spec: str, recording: dict | None, bag) -> tuple:
             )
             return truth, note, None
         if kind == "bag":
-            raise CommandError(
-                f"{path}: give the ground-truth topic of the recording by name "
-                "(e.g. --ground-truth /ground_truth_pose), not a bag"
-            )
+            return _ground_truth_of_bag(path, None)
         truth = _read_poses(path, "ground-truth")
         return truth, f"{len(truth)} ground-truth poses from {path.name}", None
+    head, sep, topic = spec.rpartition(":")
+    if sep and head and Path(head).exists() and _pose_file_kind(Path(head)) == "bag":
+        return _ground_truth_of_bag(Path(head), topic)
     if recording is not None:
         from .io._frames import topic_key
 
@@ -397,6 +398,36 @@ def _load_ground_truth(spec: str, recording: dict | None, bag) -> tuple:
     else:
         where = "(a topic name needs --bag)"
     raise CommandError(f"--ground-truth {spec}: no such file, {where}")
+
+
+def _ground_truth_of_bag(path: Path, topic: str | None) -> tuple:
+    """The poses of one topic of another bag (``BAG:TOPIC``, or its only pose
+    topic: ``ground_truth`` first, then a single ``PoseStamped`` / ``Odometry``)."""
+    from ._validation import is_laser_frame
+    from .io import pose_frame_of, read_recording
+    from .io._frames import topic_key
+
+    other = read_recording(path)
+    if topic:
+        key = topic_key(topic)
+        if key not in other:
+            raise CommandError(f"{path}: no topic {topic!r} (topics: {sorted(other)})")
+    else:
+        poses = [
+            k
+            for k, f in other.items()
+            if not is_laser_frame(f) and {"x", "y"} <= set(f.columns)
+        ]
+        if "ground_truth" in poses:
+            poses = ["ground_truth"]
+        if len(poses) != 1:
+            raise CommandError(
+                f"{path}: name the ground-truth topic, e.g. --ground-truth "
+                f"{path}:/TOPIC (pose topics: {sorted(poses) or 'none'})"
+            )
+        key = poses[0]
+    truth = pose_frame_of(other[key], f"{path}:{key}")
+    return truth, f"{len(truth)} ground-truth poses from {path.name}:{key}", None
 
 
 def _check_overlap(truth: pd.DataFrame, recording: dict, spec, bag) -> None:

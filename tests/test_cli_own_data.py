@@ -238,6 +238,28 @@ def test_fit_ground_truth_from_a_tum_file_a_csv_or_a_topic(
     assert "fitting on 141 scan messages (29.9 s of the recording)" in out
 
 
+def test_ground_truth_from_another_bag(run_files, tmp_path, capsys):
+    other = write_bag({"truth": run_files["truth"]}, tmp_path / "mocap.bag")
+    both = write_bag(
+        {"truth": run_files["truth"], "pose2": run_files["truth"]}, tmp_path / "two.bag"
+    )
+    args = ("--end", "20", "--config", run_files["config"], "--quiet")
+    for spec in (other, f"{both}:/pose2"):
+        model = tmp_path / "m.zip"
+        status, out, err = main(
+            capsys, "fit", "--bag", run_files["bag"], "--ground-truth", spec,
+            "--model", model, *args,
+        )  # fmt: skip
+        assert status == 0, err
+        assert "400 ground-truth poses from" in out and model.is_file()
+        model.unlink()
+    one_line_error(
+        *main(capsys, "fit", "--bag", run_files["bag"], "--ground-truth", both,
+              "--model", tmp_path / "m.zip", *args)[::2],
+        "two.bag", "name the ground-truth topic",
+    )  # fmt: skip
+
+
 def test_an_odometry_topic_is_ground_truth(run_files, tmp_path, capsys):
     from seq2seq_pose.io import read_bag
 
