@@ -448,7 +448,8 @@ class _Atomic:
 
     def __init__(self, path: Path):
         self.path = Path(path)
-        self.tmp = self.path.with_name(f".{self.path.name}.partial{os.getpid()}")
+        # the suffix stays last: writers that infer compression from it agree
+        self.tmp = self.path.with_name(f".partial{os.getpid()}-{self.path.name}")
 
     def __enter__(self) -> Path:
         return self.tmp
