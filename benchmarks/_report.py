@@ -312,6 +312,59 @@ def scaling_md(s: dict) -> list[str]:
     return [*out, ""]
 
 
+LOCALIZATION_FREIBURG = {
+    "method": "method",
+    "rel_trans_m": "relation error (m)",
+    "rel_trans_std_m": "std (m)",
+    "rel_rot_deg": "rotation (deg)",
+    "n_rel": "relations",
+    "fit_s": "fit (s)",
+    "ms_per_scan": "predict (ms/scan)",
+    "selected": "selected on the training span",
+}
+LOCALIZATION_ROOM = {
+    "method": "method",
+    "x_rmse_m": "x RMSE (m)",
+    "y_rmse_m": "y RMSE (m)",
+    "yaw_rmse_deg": "yaw RMSE (deg)",
+    "fit_s": "fit (s)",
+    "ms_per_scan": "predict (ms/scan)",
+    "selected": "selected on the training span",
+}
+
+
+def localization_md(s: dict) -> list[str]:
+    out = ["## 6. Held-out localization through make_model", ""]
+    if (msg := _failed(s)) is not None:
+        return [*out, msg, ""]
+    for name in ("intel", "mit_csail"):
+        if name not in s:
+            continue
+        d = s[name]
+        published = ", ".join(
+            f"{k} {v:.3f} m" for k, v in d["published_full_run"].items()
+        )
+        out += [
+            f"### {name}: fit on the first 60 % ({d['train_scans']} scans), "
+            f"scored on the last 40 % ({d['test_scans']} scans)",
+            "",
+            _table(d["rows"], LOCALIZATION_FREIBURG),
+            "",
+            f"Published (full run, all relations, not rerun): {published}.",
+            "",
+        ]
+    if "room" in s:
+        out += [
+            "### Simulated room, trained on the true pose",
+            "",
+            s["room"]["runs"],
+            "",
+            _table(s["room"]["rows"], LOCALIZATION_ROOM),
+            "",
+        ]
+    return out
+
+
 def write_markdown(results: dict, path: Path) -> None:
     meta = results["meta"]
     v = meta["versions"]
@@ -338,6 +391,7 @@ def write_markdown(results: dict, path: Path) -> None:
         "optiodom": optiodom_md,
         "speed": speed_md,
         "scaling": scaling_md,
+        "localization": localization_md,
     }
     for name, section in results["sections"].items():
         lines += builders[name](section)

@@ -15,6 +15,12 @@ Sections (``--only`` picks some):
    batch throughput, peak RSS of fitting and predicting.
 5. ``scaling``: fit and predict time and peak memory at 1x, 4x, 16x a base
    length, with the log-log growth exponent.
+6. ``localization``: the held-out protocol through ``make_model``: Intel and
+   MIT CSAIL (60 / 40, relation error on the test span, the raw odometry,
+   the dense target and the published figures beside) and the simulated room
+   trained on the true pose; the recommended ``preset="best"``, what it
+   selected, and each of its candidates alone (scan matching alone is the
+   scan-to-local-map peer). See ``_localization.py``.
 
 Sections 1 and 2 run every configuration of :data:`peers.REGISTRY` (wheel
 odometry, ICP odometry, kNN, gradient boosting, the thesis pipelines, the
@@ -49,6 +55,7 @@ try:
 except ImportError:  # run from a checkout without installing the package
     sys.path.insert(1, str(HERE.parent))
 
+import _localization  # noqa: E402
 import _speed  # noqa: E402
 import peers  # noqa: E402
 from _data import intel_split, relation_scores, room_split, score  # noqa: E402
@@ -63,7 +70,7 @@ from _harness import (  # noqa: E402
 from _plot import write_plot  # noqa: E402
 from _report import write_markdown  # noqa: E402
 
-SECTIONS = ("room", "intel", "optiodom", "speed", "scaling")
+SECTIONS = ("room", "intel", "optiodom", "speed", "scaling", "localization")
 THESIS_RMSE = {"x_rmse_m": 0.317, "y_rmse_m": 0.283}
 PUBLISHED_INTEL = [  # Kümmerle et al. 2009, Table 1: the full run, all relations
     {"method": "scan matching", "trans_mean_m": 0.220, "trans_std_m": 0.296},
@@ -178,7 +185,12 @@ def _scaling(settings, state) -> dict:
     return out
 
 
+def _localization_section(settings, state) -> dict:
+    return _localization.section(settings)
+
+
 BUILDERS = {
+    "localization": _localization_section,
     "room": _room,
     "intel": _intel,
     "optiodom": _optiodom,

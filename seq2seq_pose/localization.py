@@ -18,6 +18,9 @@ best it keeps the odometry:
   odometry where a registration is not trusted;
 - ``"learned"``: the matched increments with a learned linear correction from
   the matched and odometry increments (learning the residual of the matcher);
+- ``"network"`` (when a ``network`` is given): the odometry increments
+  plus a learned network's correction of them, from consecutive scans
+  (:mod:`seq2seq_pose.motion`);
 - ``"fused"``: a complementary filter, the odometry's motion pulled towards
   the matched trajectory with a gain fitted on the training rows: smooth
   odometry at short range, the matcher at long range.
@@ -219,10 +222,11 @@ class _Method:
     """One way to get increments: ``fit(data, truth, rows)``, then
     ``increments(data, rows)``."""
 
-    def __init__(self, name, window, alpha, horizons=(1.0, 10.0)):
+    def __init__(self, name, window, alpha, horizons=(1.0, 10.0), network=None):
         self.name, self.window, self.alpha = name, window, alpha
         self.horizons = horizons
         self.A, self.gain = None, None
+        self.network, self.net = network, None
 
     def _parts(self, data, rows):
         odom, match = data["odom"][rows], data.get("match")
@@ -238,6 +242,13 @@ class _Method:
         return odom, None  # fused: the filter below
 
     def fit(self, data, truth, rows, stamps=None):
+        if self.name == "network":
+            # The network learns the correction of the odometry increment.
+            target = geometry.increments(truth[rows]) - data["odom"][rows]
+            target[0] = 0.0
+            target[:, 2] = geometry.wrap_angle(target[:, 2])
+            self.net = clone(self.network).fit(data["X"].iloc[rows], target)
+            return self
         if self.name == "fused":
             # The gain that scores best on the fitting rows themselves.
             t = np.arange(len(rows), dtype=float) if stamps is None else stamps[rows]
@@ -258,6 +269,9 @@ class _Method:
         return self
 
     def increments(self, data, rows):
+        if self.name == "network":
+            correction = np.asarray(self.net.predict(data["X"].iloc[rows]), float)
+            return data["odom"][rows] + correction.reshape(len(rows), 3)
         if self.name == "fused":
             return _complementary(
                 data["odom"][rows], data["match"][rows], data["ok"][rows], self.gain
@@ -299,6 +313,13 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         Rows per block in the fit of the corrections.
     alpha : float, default=1e-3
         Ridge penalty of the corrections (on standardized features).
+    network : estimator or None, default=None
+        A regressor from the synchronized frame to the correction of the
+        odometry increment (``(n, 3)``, :func:`~seq2seq_pose.motion.motion_targets`),
+        e.g. :func:`~seq2seq_pose.pipelines.make_motion_pipeline`; when given,
+        the ``"network"`` candidate (the odometry increments plus its
+        correction) joins the others. It is fitted once per fold, so it
+        multiplies the fitting time.
 
     Attributes
     ----------
@@ -341,6 +362,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         "rotation_weight": [Interval(Real, 0, None, closed="left")],
         "window": [Interval(Integral, 2, None, closed="left")],
         "alpha": [Interval(Real, 0, None, closed="left")],
+        "network": [HasMethods(["fit", "predict"]), None],
     }
 
     # PoseModel gives the start pose of the predicted span to predict().
@@ -357,6 +379,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         rotation_weight=1.0,
         window=25,
         alpha=1e-3,
+        network=None,
     ):
         self.matcher = matcher
         self.candidates = candidates
@@ -366,16 +389,29 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         self.rotation_weight = rotation_weight
         self.window = window
         self.alpha = alpha
+        self.network = network
 
     def _candidates(self) -> list[str]:
-        names = list(CANDIDATES if self.candidates is None else self.candidates)
-        unknown = [c for c in names if c not in CANDIDATES]
+        known = [*CANDIDATES, "network"]
+        if self.candidates is None:
+            names = [*CANDIDATES, *(["network"] if self.network is not None else [])]
+        else:
+            names = list(self.candidates)
+        unknown = [c for c in names if c not in known]
         if unknown or not names:
             raise ConfigError(
                 f"PoseTracker: candidates must be a non-empty subset of "
-                f"{list(CANDIDATES)}; got {self.candidates!r}"
+                f"{known}; got {self.candidates!r}"
+            )
+        if "network" in names and self.network is None:
+            raise ConfigError(
+                "PoseTracker: the 'network' candidate needs network=... (e.g. "
+                "pipelines.make_motion_pipeline())"
             )
         return names
+
+    def _method(self, name: str) -> _Method:
+        return _Method(name, self.window, self.alpha, self.horizons, self.network)
 
     def _matchers(self) -> list:
         if self.matcher is None:
@@ -387,7 +423,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         return [self.matcher]
 
     def _data(self, X, matcher=None) -> dict:
-        data = {"odom": geometry.increments(odometry_poses(X, self.odometry))}
+        data = {"odom": geometry.increments(odometry_poses(X, self.odometry)), "X": X}
         if matcher is not None:
             out = matcher.transform(X)
             data["match"] = out[
@@ -458,7 +494,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
                 folds = []
                 for i in range(1, len(blocks)):
                     train, val = np.concatenate(blocks[:i]), blocks[i]
-                    method = _Method(name, self.window, self.alpha, self.horizons)
+                    method = self._method(name)
                     method.fit(data[j], truth, train, stamps)
                     poses = geometry.integrate(
                         truth[val[0]], method.increments(data[j], val)
@@ -480,7 +516,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         # Ties go to the earlier (simpler) candidate: odometry first.
         self.selected_ = min(options, key=lambda c: self.cv_results_[c]["score"])
         name, j = options[self.selected_]
-        self.method_ = _Method(name, self.window, self.alpha, self.horizons)
+        self.method_ = self._method(name)
         self.method_.fit(data[j], truth, np.arange(len(X)), stamps)
         self.correction_ = self.method_.summary()
         self.matcher_ = matchers[j] if name in _NEEDS_MATCHING else None

@@ -52,7 +52,7 @@ from ._quaternion import QuatToYaw
 from ._relative import OdometryRelative
 from ._tokenizer import CmTokenizer
 from ._validation import column, require_columns
-from .exceptions import RecordingError
+from .exceptions import ConfigError, RecordingError
 
 __all__ = [
     "make_orientation_pipeline",
@@ -297,3 +297,66 @@ def pose_target(frame, topic="ground_truth") -> np.ndarray:
     columns = [column(topic, f) for f in ("x", "y", "yaw")]
     x, y, yaw = _target_columns(frame, columns, "pose_target").T
     return np.column_stack([x, y, np.degrees(yaw)])
+
+
+def make_motion_pipeline(network="lstm", **params) -> Pipeline:
+    """A thesis network that learns motion, not places: the correction of the
+    odometry increment from consecutive scans.
+
+    Decimated lasers (:class:`~seq2seq_pose.LidarDecimator`) become
+    consecutive-scan features (:class:`~seq2seq_pose.motion.MotionFeatures`:
+    beam changes since the previous row and the odometry increment), and the
+    network predicts ``(n, 3)`` corrections ``dx, dy, dyaw`` (m, rad) of the
+    odometry increments (:func:`~seq2seq_pose.motion.motion_targets` with the
+    odometry). Give it to :class:`~seq2seq_pose.localization.PoseTracker` as
+    ``network=``, which integrates the corrected increments from a start pose.
+
+    Parameters
+    ----------
+    network : {"lstm", "seq2seq"}, default="lstm"
+        ``"lstm"``: standardized features, one thesis orientation LSTM
+        (7-row window, LSTM 11-5-1 + dense) per output column
+        (``MultiOutputRegressor``). ``"seq2seq"``: features in millimetre
+        words (``CmTokenizer(scale=1000)``), the thesis translator decoding
+        three words per row at millimetre (and milliradian) resolution.
+    **params
+        Passed to ``set_params``, e.g. ``decimate__steps={"scan": 2}``,
+        ``model__estimator__max_epochs=5`` (lstm) or
+        ``model__max_epochs=5`` (seq2seq).
+
+    Returns
+    -------
+    pipeline : sklearn.pipeline.Pipeline
+
+    Examples
+    --------
+    >>> pipe = make_motion_pipeline("seq2seq", decimate__steps={"scan": 4})
+    >>> [name for name, _ in pipe.steps]
+    ['decimate', 'motion', 'tokenize', 'model']
+    """
+    from sklearn.multioutput import MultiOutputRegressor
+
+    from .motion import MotionFeatures
+
+    if network == "lstm":
+        tail = [
+            ("scale", StandardScaler()),
+            ("model", MultiOutputRegressor(LSTMOrientationRegressor())),
+        ]
+    elif network == "seq2seq":
+        tail = [
+            ("tokenize", CmTokenizer(scale=1000, clip=1000)),
+            (
+                "model",
+                Seq2SeqPositionTranslator(target_scale=1000, target_clip=None),
+            ),
+        ]
+    else:
+        raise ConfigError(
+            f"make_motion_pipeline: network must be 'lstm' or 'seq2seq'; got "
+            f"{network!r}"
+        )
+    pipeline = Pipeline(
+        [("decimate", LidarDecimator()), ("motion", MotionFeatures()), *tail]
+    )
+    return pipeline.set_output(transform="pandas").set_params(**params)

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SECTIONS = ("room", "intel", "optiodom", "speed", "scaling")
+SECTIONS = ("room", "intel", "optiodom", "speed", "scaling", "localization")
 
 
 @pytest.fixture(scope="module")
@@ -117,10 +117,23 @@ def test_speed_and_scaling_have_figures_or_reasons(tiny_run):
         assert "time_exponent" in scaling["exponents"][phase]
 
 
+def test_localization_runs_the_recommended_preset_on_the_true_pose(tiny_run):
+    _, results = tiny_run
+    section = results["sections"]["localization"]
+    assert section["status"] == "ok", section.get("reason")
+    rows = {r["method"]: r for r in section["room"]["rows"]}
+    assert set(rows) == {"raw odometry", "make_model preset=best"}
+    best = rows["make_model preset=best"]
+    assert best["selected"]
+    for key in ("x_rmse_m", "y_rmse_m", "yaw_rmse_deg", "fit_s", "ms_per_scan"):
+        assert best[key] >= 0, key
+
+
 def test_markdown_and_plot_are_written(tiny_run):
     out, results = tiny_run
     text = (out / "results.md").read_text(encoding="utf-8")
-    for title in ("Thesis room", "Intel Research Lab", "OptiOdom", "Speed", "Scaling"):
+    titles = ("Thesis room", "Intel Research Lab", "OptiOdom", "Speed", "Scaling")
+    for title in (*titles, "Held-out localization"):
         assert title in text
     assert "published, not rerun" in text
     assert "How the figures were obtained" in text

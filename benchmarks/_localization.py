@@ -1,0 +1,186 @@
+"""The held-out localization section: recordings in, poses out, through the
+public entry point ``seq2seq_pose.make_model``.
+
+Each data set is cut in time (the first 60 % of its scans to fit, the rest to
+test, as the Freiburg protocol of the issue); every method is fitted on the
+first part, then predicts the second part from a copy whose ``ground_truth``
+holds only its first pose (the known start), and is scored there once:
+
+- Intel lab and MIT CSAIL: the Freiburg relation error over the benchmark
+  relations inside the test span, beside the dense target itself (the
+  metric's floor), the raw odometry and the published full-run figures;
+- the simulated thesis room, trained on the **true** pose (what a user with
+  motion capture or SLAM-corrected poses has): x, y RMSE and yaw RMSE against
+  the true pose of a test run on another path.
+
+Methods: ``make_model(preset="best")`` (the recommended configuration, with
+what it selected by time-series CV on the training span) and each of its
+candidates forced alone (``pose__candidates=[name]``; the matcher settings
+are still chosen on the training span), including scan matching alone — the
+scan-to-local-map registration on small_gicp with no learning, the peer.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from seq2seq_pose import geometry, make_model, metrics
+from seq2seq_pose.datasets import (
+    load_intel_lab,
+    load_mit_csail,
+    make_monarch_run,
+    split_recording,
+)
+from seq2seq_pose.localization import CANDIDATES
+
+PUBLISHED = {  # Kümmerle et al. 2009, Table 1 (full run, all relations; not rerun)
+    "intel": {"scan matching": 0.220, "GMapping": 0.070, "graph mapping": 0.031},
+    "mit_csail": {"scan matching": 0.106, "GMapping": 0.049, "graph mapping": 0.004},
+}
+# Each candidate alone, but the odometry: "raw odometry" is scored directly.
+# (small_gicp's GICP on flat 2D points registers exactly as its ICP does, as
+# measured here: it is not a separate peer.)
+METHODS = ("make_model preset=best", *(c for c in CANDIDATES if c != "odometry"))
+
+
+def _blind(recording: dict) -> dict:
+    """The test recording with only the first ground-truth pose (the start)."""
+    out = {
+        k: (v.iloc[:1].copy() if k == "ground_truth" else v.copy())
+        for k, v in recording.items()
+    }
+    for k in out:
+        out[k].attrs = dict(recording[k].attrs)
+    return out
+
+
+def _model(train: dict, method: str):
+    model = make_model(train, preset="best")
+    if method == "make_model preset=best":
+        return model
+    return model.set_params(pose__candidates=[method])
+
+
+def _fit_predict(train: dict, test: dict, method: str) -> tuple:
+    model = _model(train, method)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        start = time.perf_counter()
+        model.fit(train)
+        fit_s = time.perf_counter() - start
+        start = time.perf_counter()
+        poses = model.predict(_blind(test))
+        predict_s = time.perf_counter() - start
+    info = {
+        "fit_s": round(fit_s, 2),
+        "predict_s": round(predict_s, 2),
+        "ms_per_scan": round(1e3 * predict_s / max(len(poses), 1), 3),
+        "selected": model.selected_,
+    }
+    return poses, info
+
+
+def _relations(poses, relations) -> dict:
+    t0, t1 = poses["stamp"].iloc[0], poses["stamp"].iloc[-1]
+    inside = relations[
+        (relations["t1"] >= t0)
+        & (relations["t2"] >= t0)
+        & (relations["t1"] <= t1)
+        & (relations["t2"] <= t1)
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        err = metrics.relation_error(poses, inside, missing="skip", degrees=False)
+    return {
+        "rel_trans_m": err.trans_mean,
+        "rel_trans_std_m": err.trans_std,
+        "rel_rot_deg": float(np.degrees(err.rot_mean)),
+        "n_rel": int(err.count),
+    }
+
+
+def _odometry(test: dict):
+    """The raw odometry at the test scans, moved onto the first true pose."""
+    import pandas as pd
+
+    from seq2seq_pose.scan_matching import odometry_poses
+
+    scan, odom = test["scan"]["stamp"].to_numpy(), test["odom"]
+    frame = odom.rename(columns=lambda c: c if c == "stamp" else f"odom.{c}")
+    raw = odometry_poses(frame)
+    raw[:, 2] = np.unwrap(raw[:, 2])
+    at = np.column_stack([np.interp(scan, odom["stamp"], raw[:, k]) for k in range(3)])
+    truth = test["ground_truth"]
+    start = truth[["x", "y", "yaw"]].to_numpy()[0]
+    poses = geometry.integrate(start, geometry.increments(at))
+    return pd.DataFrame(
+        {"stamp": scan, "x": poses[:, 0], "y": poses[:, 1], "yaw": poses[:, 2]}
+    )
+
+
+def freiburg(name: str, methods=METHODS) -> dict:
+    """One Freiburg recording, 60 / 40, every method, relation error."""
+    data = {"intel": load_intel_lab, "mit_csail": load_mit_csail}[name]()
+    train, test = split_recording(data.recording, 0.6, reference="scan")
+    rows = [
+        {
+            "method": "dense target (metric floor)",
+            **_relations(test["ground_truth"], data.relations),
+        },
+        {"method": "raw odometry", **_relations(_odometry(test), data.relations)},
+    ]
+    for method in methods:
+        poses, info = _fit_predict(train, test, method)
+        rows.append({"method": method, **_relations(poses, data.relations), **info})
+        print(f"    {name}: {rows[-1]}", flush=True)
+    return {
+        "split": "first 60 % / last 40 % of the scans",
+        "train_scans": len(train["scan"]),
+        "test_scans": len(test["scan"]),
+        "rows": rows,
+        "published_full_run": PUBLISHED[name],
+    }
+
+
+def room(duration: float, seed: int, methods=METHODS) -> dict:
+    """The simulated room, trained and scored on the true pose."""
+    train = make_monarch_run(duration=duration, trajectory="train", random_state=seed)
+    test = make_monarch_run(duration=duration, trajectory="test", random_state=seed + 1)
+    truth = test["ground_truth"]
+    rows = []
+
+    def score(poses):
+        x = np.interp(poses["stamp"], truth["stamp"], truth["x"])
+        y = np.interp(poses["stamp"], truth["stamp"], truth["y"])
+        yaw = np.interp(poses["stamp"], truth["stamp"], np.unwrap(truth["yaw"]))
+        return {
+            "x_rmse_m": float(np.sqrt(np.mean((poses["x"] - x) ** 2))),
+            "y_rmse_m": float(np.sqrt(np.mean((poses["y"] - y) ** 2))),
+            "yaw_rmse_deg": float(np.degrees(metrics.yaw_rmse(yaw, poses["yaw"]))),
+        }
+
+    rows.append({"method": "raw odometry", **score(_odometry(test))})
+    for method in methods:
+        poses, info = _fit_predict(train, test, method)
+        rows.append({"method": method, **score(poses), **info})
+        print(f"    room: {rows[-1]}", flush=True)
+    return {
+        "runs": f"train: trajectory 'train', seed {seed}; test: trajectory 'test', "
+        f"seed {seed + 1}; {duration:g} s each; targets: the true pose",
+        "rows": rows,
+    }
+
+
+def section(settings) -> dict:
+    """All data sets of the mode: tiny (tests) runs the room only, briefly."""
+    if settings.mode == "tiny":
+        return {"room": room(30.0, settings.seed, ("make_model preset=best",))}
+    duration = 600.0 if settings.mode == "full" else 300.0
+    return {
+        "intel": freiburg("intel"),
+        "mit_csail": freiburg("mit_csail"),
+        "room": room(duration, settings.seed),
+    }
