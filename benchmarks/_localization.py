@@ -17,7 +17,8 @@ Methods: ``make_model(preset="best")`` (the recommended configuration, with
 what it selected by time-series CV on the training span) and each of its
 candidates forced alone (``pose__candidates=[name]``; the matcher settings
 are still chosen on the training span), including scan matching alone — the
-scan-to-local-map registration on small_gicp with no learning, the peer.
+scan-to-local-map registration on small_gicp with no learning, the peer —
+and its GICP variant.
 """
 
 from __future__ import annotations
@@ -40,10 +41,13 @@ PUBLISHED = {  # Kümmerle et al. 2009, Table 1 (full run, all relations; not re
     "intel": {"scan matching": 0.220, "GMapping": 0.070, "graph mapping": 0.031},
     "mit_csail": {"scan matching": 0.106, "GMapping": 0.049, "graph mapping": 0.004},
 }
-# Each candidate alone, but the odometry: "raw odometry" is scored directly.
-# (small_gicp's GICP on flat 2D points registers exactly as its ICP does, as
-# measured here: it is not a separate peer.)
-METHODS = ("make_model preset=best", *(c for c in CANDIDATES if c != "odometry"))
+# Each candidate alone, but the odometry ("raw odometry" is scored directly),
+# and the matcher with small_gicp's GICP in place of its point-to-point ICP.
+METHODS = (
+    "make_model preset=best",
+    *(c for c in CANDIDATES if c != "odometry"),
+    "scan matching (GICP)",
+)
 
 
 def _blind(recording: dict) -> dict:
@@ -61,6 +65,11 @@ def _model(train: dict, method: str):
     model = make_model(train, preset="best")
     if method == "make_model preset=best":
         return model
+    if method == "scan matching (GICP)":
+        matchers = [m.set_params(registration="GICP") for m in model.pose.matcher]
+        return model.set_params(
+            pose__candidates=["scan matching"], pose__matcher=matchers
+        )
     return model.set_params(pose__candidates=[method])
 
 

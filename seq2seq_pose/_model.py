@@ -32,6 +32,7 @@ from ._validation import (
     real_values,
     split_column,
 )
+from ._warnings import warn
 from .exceptions import DataWarning, RecordingError, Seq2SeqPoseError
 
 TARGET = "target"  # topic name of the targets inside the synchronized frame
@@ -387,12 +388,11 @@ class PoseModel(BaseEstimator):
         try:
             truth = self.targets(recording)
         except RecordingError:
-            warnings.warn(
+            warn(
                 f"PoseModel.predict: no {self.ground_truth!r} pose in the "
                 "recording to start from; the poses start at the odometry's "
                 "pose and are in its frame",
                 DataWarning,
-                stacklevel=3,
             )
             return None
         stamps = truth[STAMP].to_numpy(np.float64)

@@ -51,7 +51,8 @@ from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
 from ._validation import STAMP
-from .exceptions import ConfigError, RecordingError
+from ._warnings import warn
+from .exceptions import ConfigError, DataWarning, RecordingError
 from .scan_matching import MATCH_TOPIC, ScanMatcher, odometry_poses
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
@@ -465,13 +466,22 @@ class PoseTracker(RegressorMixin, BaseEstimator):
                 f"(radians); got shape {truth.shape}"
             )
         names = self._candidates()
-        blocks = np.array_split(np.arange(len(X)), self.n_splits + 1)
-        if min(len(b) for b in blocks) < 2 * self.window:
+        # As many folds as the rows allow, up to n_splits: a short recording
+        # still gets a validated choice rather than an error.
+        n_splits = min(self.n_splits, len(X) // (2 * self.window) - 1)
+        if n_splits < 1:
             raise RecordingError(
-                f"PoseTracker: {len(X)} rows are too few for n_splits="
-                f"{self.n_splits} folds of at least {2 * self.window} rows "
-                f"(window={self.window})"
+                f"PoseTracker: {len(X)} rows are too few to validate on: one "
+                f"fold needs {4 * self.window} rows (window={self.window})"
             )
+        if n_splits < self.n_splits:
+            warn(
+                f"PoseTracker: {len(X)} rows allow {n_splits} time-series "
+                f"fold(s) of at least {2 * self.window} rows, not n_splits="
+                f"{self.n_splits}",
+                DataWarning,
+            )
+        blocks = np.array_split(np.arange(len(X)), n_splits + 1)
         self.fit_seconds_ = {}
         start = time.perf_counter()
         matchers = [None]

@@ -242,6 +242,11 @@ def test_pose_tracker_clones_and_checks_its_inputs(frame):
         PoseTracker(candidates=["odometry"], window=500).fit(
             frame, frame[TRUTH].to_numpy()
         )
+    with pytest.warns(DataWarning, match="allow 1 time-series fold"):
+        short = PoseTracker(candidates=["odometry"], window=150).fit(
+            frame, frame[TRUTH].to_numpy()
+        )
+    assert len(short.cv_results_["odometry"]["fold_scores"]) == 1
     assert set(CANDIDATES) >= {"odometry", "scan matching", "fused"}
 
 
