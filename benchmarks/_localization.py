@@ -89,7 +89,30 @@ def _fit_predict(train: dict, test: dict, method: str) -> tuple:
         "ms_per_scan": round(1e3 * predict_s / max(len(poses), 1), 3),
         "selected": model.selected_,
     }
+    if method == "make_model preset=best":
+        info.update(_online_latency(model, test))
     return poses, info
+
+
+def _online_latency(model, test: dict) -> dict:
+    """p50 / p99 of one ``PoseTracker.stream`` update per test scan (1 thread)."""
+    from seq2seq_pose.scan_matching import odometry_poses
+
+    frame = model.sync_.transform({t: test[t] for t in model.inputs_})
+    laser = model.inputs_[0]
+    ranges = frame.filter(like=f"{laser}.range_").to_numpy()
+    odometry = odometry_poses(frame, model.pose_.odometry)
+    stream = model.pose_.stream(start=np.zeros(3))
+    seconds = np.empty(len(frame))
+    for k in range(len(frame)):
+        begin = time.perf_counter()
+        stream.update(ranges[k], odometry[k])
+        seconds[k] = time.perf_counter() - begin
+    p50, p99 = np.percentile(1e3 * seconds, [50, 99])
+    return {
+        "online_p50_ms": round(float(p50), 3),
+        "online_p99_ms": round(float(p99), 3),
+    }
 
 
 def _relations(poses, relations) -> dict:

@@ -320,6 +320,7 @@ LOCALIZATION_FREIBURG = {
     "n_rel": "relations",
     "fit_s": "fit (s)",
     "ms_per_scan": "predict (ms/scan)",
+    "online_p99_ms": "online p99 (ms/scan)",
     "selected": "selected on the training span",
 }
 LOCALIZATION_ROOM = {
@@ -329,6 +330,7 @@ LOCALIZATION_ROOM = {
     "yaw_rmse_deg": "yaw RMSE (deg)",
     "fit_s": "fit (s)",
     "ms_per_scan": "predict (ms/scan)",
+    "online_p99_ms": "online p99 (ms/scan)",
     "selected": "selected on the training span",
 }
 

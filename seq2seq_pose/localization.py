@@ -53,9 +53,15 @@ from . import geometry
 from ._validation import STAMP
 from ._warnings import warn
 from .exceptions import ConfigError, DataWarning, RecordingError
-from .scan_matching import MATCH_TOPIC, ScanMatcher, odometry_poses
+from .scan_matching import MATCH_TOPIC, ScanMatcher, _Registration, odometry_poses
 
-__all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
+__all__ = [
+    "CANDIDATES",
+    "PoseTracker",
+    "TrackerStream",
+    "odometry_between",
+    "relation_score",
+]
 
 CANDIDATES = (
     "odometry",
@@ -561,8 +567,118 @@ class PoseTracker(RegressorMixin, BaseEstimator):
             start = odometry_poses(X.iloc[:1], self.odometry)[0]
         return geometry.integrate(start, self.predict_increments(X))
 
+    def stream(self, start) -> TrackerStream:
+        """An online tracker: one scan and odometry pose in, one pose out.
+
+        Parameters
+        ----------
+        start : array-like of shape (3,)
+            The pose of the first row.
+
+        Returns
+        -------
+        stream : TrackerStream
+            Its ``update(ranges, odometry_pose)`` gives the poses
+            :meth:`predict` gives for the same rows (to rounding).
+        """
+        check_is_fitted(self)
+        return TrackerStream(self, start)
+
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         tags.input_tags.two_d_array = False
         tags.target_tags.multi_output = True
         return tags
+
+
+class TrackerStream:
+    """A fitted :class:`PoseTracker` run online, row by row (see ``stream``).
+
+    Each ``update`` registers the scan against the matcher's local map (when
+    the selected method matches), moves the pose by the selected method's
+    increment and returns it: what a ROS laser callback calls with the
+    latest odometry pose. The ``"network"`` candidate reads windows of rows
+    and is not streamed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from seq2seq_pose import SyncTopics
+    >>> from seq2seq_pose.datasets import make_monarch_run
+    >>> run = make_monarch_run(duration=20.0, random_state=0)
+    >>> X = SyncTopics(reference="scan2", method="linear").fit_transform(
+    ...     {t: run[t] for t in ("scan2", "odom", "ground_truth")})
+    >>> y = X[["ground_truth.x", "ground_truth.y", "ground_truth.yaw"]].to_numpy()
+    >>> tracker = PoseTracker(candidates=["odometry"], horizons=(1.0,)).fit(X, y)
+    >>> stream = tracker.stream(start=y[0])
+    >>> odom = odometry_poses(X)
+    >>> ranges = X.filter(like="scan2.range_").to_numpy()
+    >>> poses = [stream.update(r, o) for r, o in zip(ranges, odom)]
+    >>> bool(np.allclose(poses, tracker.predict(X, start=y[0])))
+    True
+    """
+
+    def __init__(self, tracker: PoseTracker, start):
+        method = tracker.method_
+        if method.name == "network":
+            raise ConfigError(
+                "PoseTracker.stream: the 'network' candidate reads windows of "
+                "rows; predict offline, or refit with other candidates"
+            )
+        self.method = method
+        self.start = np.asarray(start, np.float64).reshape(3)
+        self.registration = None
+        if tracker.matcher_ is not None:
+            self.registration = (tracker.matcher_._params(), tracker.matcher_.geometry_)
+        self.reset()
+
+    def reset(self) -> TrackerStream:
+        """Start again at the start pose (a new run)."""
+        self.pose = self.start.copy()
+        self.fused = np.zeros(3)  # the complementary filter's chain
+        self.matched = np.zeros(3)  # the matcher's chain
+        self.odometry = None
+        self._matcher = None
+        return self
+
+    def update(self, ranges, odometry_pose) -> np.ndarray:
+        """The pose after one more row: its scan ranges and odometry pose.
+
+        Parameters
+        ----------
+        ranges : array-like of shape (n_beams,)
+            The scan of the matcher's laser (ignored when no matching is
+            selected).
+        odometry_pose : array-like of shape (3,)
+            ``x, y, yaw`` (radians) of the odometry at the scan.
+
+        Returns
+        -------
+        pose : ndarray of shape (3,)
+            ``x, y, yaw`` (radians).
+        """
+        odom = np.asarray(odometry_pose, np.float64).reshape(3)
+        u_odom = (
+            np.zeros(3)
+            if self.odometry is None
+            else geometry.relative(self.odometry, odom)
+        )
+        self.odometry = odom
+        data = {"odom": u_odom[None]}
+        if self.registration is not None:
+            if self._matcher is None:
+                params, geometry_ = self.registration
+                self._matcher = _Registration(params, geometry_, len(ranges))
+            u_match, _, ok = self._matcher.step(np.asarray(ranges, float), u_odom)
+            data.update(match=u_match[None], ok=np.array([float(ok)]))
+        if self.method.name == "fused":
+            self.fused = geometry.compose(self.fused, u_odom)
+            self.matched = geometry.compose(self.matched, data["match"][0])
+            if data["ok"][0]:
+                pull = self.method.gain * geometry.relative(self.fused, self.matched)
+                self.fused = geometry.compose(self.fused, pull)
+            self.pose = geometry.compose(self.start, self.fused)
+        else:
+            step = self.method.increments(data, np.arange(1))[0]
+            self.pose = geometry.compose(self.pose, step)
+        return self.pose.copy()

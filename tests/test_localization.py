@@ -24,6 +24,7 @@ from seq2seq_pose.localization import (
     odometry_between,
     relation_score,
 )
+from seq2seq_pose.scan_matching import odometry_poses
 
 TRUTH = ["ground_truth.x", "ground_truth.y", "ground_truth.yaw"]
 
@@ -329,3 +330,23 @@ def test_make_model_bad_input_is_named(run, recording, kwargs, message):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             make_model(rec, **kwargs)
+
+
+@pytest.mark.parametrize("candidate", ["scan matching", "fused", "learned"])
+def test_streaming_gives_the_offline_poses(run, frame, candidate):
+    X = _biased(frame, np.radians(0.1))
+    y = X[TRUTH].to_numpy()
+    tracker = PoseTracker(
+        matcher=ScanMatcher(scan="scan", mount=run["scan"].attrs["mount"]),
+        candidates=[candidate],
+        horizons=(1.0,),
+    ).fit(X, y)
+    offline = tracker.predict(X, start=y[0])
+    stream = tracker.stream(start=y[0])
+    ranges = X.filter(like="scan.range_").to_numpy()
+    odom = odometry_poses(X)
+    online = np.array([stream.update(r, o) for r, o in zip(ranges, odom)])
+    np.testing.assert_allclose(online[:, :2], offline[:, :2], atol=1e-6)
+    np.testing.assert_allclose(
+        geometry.angle_difference(online[:, 2], offline[:, 2]), 0, atol=1e-6
+    )
