@@ -17,6 +17,7 @@ nav:
   - Datasets: datasets.md
   - Command line: cli.md
   - Your own robot: your-own-robot.md
+  - Localization on new recordings: localization.md
   - Examples: examples.md
   - Benchmarks: benchmarks.md
   - Scaling out and robustness: robustness.md
