@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from seq2seq_pose.experiment import format_table
+from seq2seq_pose.report import format_table
 
 HONESTY = """\
 ## How the figures were obtained

@@ -42,7 +42,7 @@ except ImportError:  # run from a checkout without installing the package
 
 from seq2seq_pose import DataWarning, OdometryRelative, PoseModel, metrics  # noqa: E402
 from seq2seq_pose.datasets import make_monarch_run  # noqa: E402
-from seq2seq_pose.experiment import poses_at  # noqa: E402
+from seq2seq_pose.metrics import poses_at  # noqa: E402
 from seq2seq_pose.pipelines import make_pose_pipeline  # noqa: E402
 
 VARIANTS = {

@@ -34,7 +34,8 @@ from seq2seq_pose import OdometryRelative, PoseFusion, metrics
 from seq2seq_pose._filters import median_slope_filter
 from seq2seq_pose._fusion import compose, se2_increments
 from seq2seq_pose.exceptions import DataWarning
-from seq2seq_pose.experiment import make_joint_pipeline, pipeline_stages
+from seq2seq_pose.experiment import make_joint_pipeline
+from seq2seq_pose.pipelines import predict_stages
 
 
 @dataclass
@@ -246,8 +247,8 @@ def fitted_thesis(split, cache, relative: bool = False) -> dict:
         _quiet(model.fit, split.train_recording)
         stages = {}
         for name, frame in (("train", split.train), ("test", split.test)):
-            yaw = _quiet(pipeline_stages, model.orientation_, frame)
-            xy = _quiet(pipeline_stages, model.position_, frame)
+            yaw = _quiet(predict_stages, model.orientation_, frame)
+            xy = _quiet(predict_stages, model.position_, frame)
             stages[name] = {s: np.column_stack([xy[s], np.radians(yaw[s])]) for s in xy}
         cache[key] = {"model": model, "stages": stages}
     return cache[key]

@@ -44,7 +44,7 @@ from seq2seq_pose import (
     metrics,
 )
 from seq2seq_pose.datasets import make_monarch_run, split_recording, thesis_room
-from seq2seq_pose.experiment import poses_at
+from seq2seq_pose.metrics import poses_at
 from seq2seq_pose.pipelines import make_pose_pipeline
 from seq2seq_pose.plotting import plot_error, plot_trajectory
 

@@ -89,6 +89,7 @@ from sklearn.utils.metadata_routing import (
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import wrap_angle
+from ._structure import row_context
 from ._validation import group_codes
 
 _PERIODS = {None: np.nan, "radians": 2 * np.pi, "degrees": 360.0}
@@ -663,6 +664,46 @@ class MedianSlopeFilter(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
         raw = np.asarray(self._raw_predict(X, groups, predict_params))
         stages = self.filter(raw, groups=groups, return_stages=True)
         return {"raw": raw, **stages}
+
+    def filter_reach(self) -> tuple[int, int]:
+        """Raw predictions before and after a row that its filtered value reads.
+
+        Centred windows reach half of each window both ways, trailing ones
+        (``causal=True``) ``median_window + slope_window - 2`` rows back; one
+        more row back in both cases for the spike flag of the first row of a
+        slope window (``slope_mean="inliers"``), which needs the row before it.
+
+        Returns
+        -------
+        left, right : int
+
+        Examples
+        --------
+        >>> MedianSlopeFilter(median_window=3, slope_window=5).filter_reach()
+        (4, 3)
+        >>> trailing = MedianSlopeFilter(median_window=3, slope_window=5, causal=True)
+        >>> trailing.filter_reach()
+        (7, 0)
+        """
+        median, slope = self.median_window, self.slope_window
+        if self.causal:
+            return median + slope - 1, 0
+        half = median // 2 + slope // 2
+        return half + 1, half
+
+    def row_context(self) -> tuple[int, int]:
+        """Rows of ``X`` before and after a row that its prediction depends on:
+        the filter's reach (:meth:`filter_reach`) plus the inner estimator's
+        context (see :func:`seq2seq_pose.pipelines.row_context`).
+
+        Returns
+        -------
+        left, right : int
+        """
+        left, right = self.filter_reach()
+        inner = getattr(self, "estimator_", self.estimator)
+        inner_left, inner_right = row_context(inner)
+        return left + inner_left, right + inner_right
 
     def filter(self, y, groups=None, return_stages=False):
         """Filter any array with this estimator's parameters; needs no fit.

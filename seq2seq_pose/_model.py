@@ -22,6 +22,7 @@ from sklearn.utils._param_validation import HasMethods, InvalidParameterError
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import wrap_angle
+from ._structure import row_context
 from ._validation import (
     GROUND_TRUTH_FIELDS,
     STAMP,
@@ -335,7 +336,7 @@ class PoseModel(BaseEstimator):
         if chunk_size is None:
             return self.predict_frame(self.sync_.transform(topics))
         # Both pipelines read the same rows: the wider context serves both.
-        contexts = [_row_context(est) for est in self.estimators_.values()]
+        contexts = [row_context(est) for est in self.estimators_.values()]
         left, right = (max(c) for c in zip(*contexts))
         frames = _progress(
             self._synced_chunks(topics, int(chunk_size)),
@@ -404,37 +405,6 @@ class PoseModel(BaseEstimator):
         tags = super().__sklearn_tags__()
         tags.non_deterministic = False
         return tags
-
-
-def _row_context(estimator) -> tuple[int, int]:
-    """Rows before and after a row that its prediction depends on.
-
-    Summed along a pipeline: network windows (``window`` rows of history) and
-    the median/slope filters (centred, or trailing when ``causal``); other
-    steps work row by row.
-    """
-    from sklearn.pipeline import Pipeline
-
-    from ._filters import MedianSlopeFilter
-
-    if isinstance(estimator, Pipeline):
-        contexts = [_row_context(step) for _, step in estimator.steps]
-        return sum(c[0] for c in contexts), sum(c[1] for c in contexts)
-    left, right = 0, 0
-    if isinstance(estimator, MedianSlopeFilter):
-        median, slope = estimator.median_window, estimator.slope_window
-        if estimator.causal:
-            left = (median - 1) + (slope - 1) + 1
-        else:
-            left, right = median // 2 + slope // 2 + 1, median // 2 + slope // 2
-    window = getattr(estimator, "window", None)
-    if isinstance(window, Integral):
-        left += int(window) - 1
-    inner = getattr(estimator, "estimator_", None)
-    if inner is not None:
-        inner_left, inner_right = _row_context(inner)
-        left, right = left + inner_left, right + inner_right
-    return left, right
 
 
 @contextmanager

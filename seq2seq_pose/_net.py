@@ -654,6 +654,11 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         net.history = History(plain["history"])
         return net
 
+    def row_context(self) -> tuple[int, int]:
+        """Rows before and after a row that its prediction depends on: none,
+        each row is predicted from itself (a windowed network says more)."""
+        return 0, 0
+
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         # A few hundred optimizer steps of a small LSTM do not reach R^2 = 0.5

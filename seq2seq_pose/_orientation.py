@@ -226,6 +226,17 @@ default="adam"
         self._fit_net(dataset, StackedLSTM, module_kwargs, torch.nn.MSELoss)
         return self
 
+    def row_context(self) -> tuple[int, int]:
+        """Rows before and after a row that its prediction depends on: the
+        ``window - 1`` rows of history of its window, none after.
+
+        Examples
+        --------
+        >>> LSTMOrientationRegressor(window=7).row_context()
+        (6, 0)
+        """
+        return int(self.window) - 1, 0
+
     def predict(self, X, groups=None):
         """Yaw in degrees of each row of ``X``, from its window.
 

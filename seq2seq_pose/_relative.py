@@ -16,6 +16,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._angles import quat_to_yaw, wrap_angle
 from ._filters import _periods
+from ._structure import predict_stages, row_context
 from ._validation import QUAT_FIELDS, split_column
 from .exceptions import RecordingError
 
@@ -140,13 +141,17 @@ class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
         """The estimator's residual plus the odometry of ``X``."""
         return self.add_odometry(self.estimator_.predict(X), X)
 
+    def row_context(self) -> tuple[int, int]:
+        """Rows before and after a row that its prediction depends on: those
+        of the estimator (the odometry is added row by row; see
+        :func:`seq2seq_pose.pipelines.row_context`)."""
+        return row_context(getattr(self, "estimator_", self.estimator))
+
     def predict_stages(self, X) -> dict[str, np.ndarray]:
         """Per filter stage, when the estimator is a pipeline ending in a
         :class:`~seq2seq_pose.MedianSlopeFilter` (see
-        :func:`seq2seq_pose.experiment.pipeline_stages`)."""
-        from .experiment import pipeline_stages
-
+        :func:`seq2seq_pose.pipelines.predict_stages`)."""
         check_is_fitted(self)
         base = self._base(X)
-        stages = pipeline_stages(self.estimator_, X)
+        stages = predict_stages(self.estimator_, X)
         return {name: self._add_base(v, base) for name, v in stages.items()}

@@ -35,6 +35,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._angles import wrap_angle
 from ._filters import MedianSlopeFilter
 from ._relative import OdometryRelative
+from ._structure import row_context
 from ._validation import LASER_ATTRS
 from .exceptions import ConfigError, DataWarning, RecordingError
 
@@ -71,14 +72,10 @@ class _Branch:
         self.pre, final = _split(estimator)
         self.filter = final if isinstance(final, MedianSlopeFilter) else None
         self.net = final.estimator_ if self.filter is not None else final
-        self.window = int(getattr(self.net, "window", 1))
-        if self.filter is None:
-            self.n_raw = 1
-        else:
-            # The last causal output reads median_window + slope_window - 1 raw
-            # rows; one more for the spike flag of the first row of its slope
-            # window (slope_mean="inliers"), which needs the row before it.
-            self.n_raw = self.filter.median_window + self.filter.slope_window
+        # Feature rows the network reads (its row and the history before it),
+        # and raw predictions the causal filter reads for the newest row.
+        self.window = row_context(self.net)[0] + 1
+        self.n_raw = 1 if self.filter is None else self.filter.filter_reach()[0] + 1
         self.required = max(self.window, self.n_raw)
         length = self.required if history is None else history
         self.features: deque = deque(maxlen=self.window)

@@ -97,7 +97,8 @@ def _writable_folder(path) -> Path:
 
 
 def _demo(args) -> int:
-    from .experiment import format_table, run_experiment, write_report
+    from .experiment import run_experiment
+    from .report import format_table, write_report
 
     out = _writable_folder(args.out)
     result = run_experiment(
@@ -180,8 +181,8 @@ def _model_from_config(config: dict):
 
 def _fit(args) -> int:
     from .config import load_config, parse_config
-    from .experiment import network_prefixes
     from .persistence import save_model
+    from .pipelines import network_prefixes
 
     config = load_config(args.config) if args.config else parse_config({})
     model_path = Path(args.model)
@@ -247,7 +248,8 @@ def _read_poses(path) -> pd.DataFrame:
 
 def _evaluate(args) -> int:
     from . import metrics
-    from .experiment import format_table, poses_at
+    from .metrics import poses_at
+    from .report import format_table
 
     poses = _read_poses(args.poses)
     stamps = poses["stamp"].to_numpy()

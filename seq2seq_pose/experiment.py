@@ -3,15 +3,14 @@
 :func:`run_experiment` is what ``seq2seq-pose demo`` runs: it fits
 :class:`~seq2seq_pose.PoseModel` on a training run, predicts a test run, and
 scores every filter stage against the targets (and, on simulated data,
-against the true pose too). :func:`write_report` turns the result into a
-Markdown report with the figures of thesis chapter 4.
+against the true pose too); :func:`~seq2seq_pose.report.write_report` turns
+the result into a Markdown report with the figures of thesis chapter 4.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -21,7 +20,26 @@ from ._model import PoseModel
 from ._relative import OdometryRelative
 from ._sync import SyncTopics
 from ._validation import STAMP
+from .datasets._intel import intel_model_settings
 from .exceptions import ConfigError
+from .metrics import poses_at
+from .pipelines import network_prefixes, predict_stages
+
+# The report and the pipeline helpers moved to the rooms of what they serve;
+# their names stay importable from here for code written against the earlier
+# layout, but are documented (and should be imported) where they live now.
+from .report import format_table, write_report  # noqa: E402, F401
+
+pipeline_stages = predict_stages
+__all__ = [
+    "DATASETS",
+    "ExperimentResult",
+    "THESIS_RMSE",
+    "make_demo_model",
+    "make_joint_pipeline",
+    "run_experiment",
+    "run_optiodom",
+]
 
 # Thesis section 4.2 and 4.3.1: RMSE after median and slope filtering, and the
 # training times on the thesis machine.
@@ -63,30 +81,6 @@ class ExperimentResult:
     xy_stages: dict = field(repr=False)
     timings: dict
     room: object = field(default=None, repr=False)
-
-
-def pipeline_stages(pipeline, X) -> dict[str, np.ndarray]:
-    """Predictions of a pipeline ending in a MedianSlopeFilter, per stage.
-
-    Estimators with their own ``predict_stages`` (a MedianSlopeFilter, an
-    :class:`~seq2seq_pose.OdometryRelative`) are asked directly.
-    """
-    if hasattr(pipeline, "predict_stages"):
-        return pipeline.predict_stages(X)
-    final = pipeline[-1]
-    return final.predict_stages(pipeline[:-1].transform(X))
-
-
-def network_prefixes(model: PoseModel) -> list[str]:
-    """``set_params`` prefixes of the networks of ``model``'s pipelines, e.g.
-    ``"position__model__estimator__"`` (one level deeper inside an
-    :class:`~seq2seq_pose.OdometryRelative`)."""
-    names = ("pose",) if model.pose is not None else ("orientation", "position")
-    prefixes = []
-    for name in names:
-        wrapped = isinstance(getattr(model, name), OdometryRelative)
-        prefixes.append(f"{name}__{'estimator__' if wrapped else ''}model__estimator__")
-    return prefixes
 
 
 def _sim_data(fast: bool, seed: int, durations=None):
@@ -171,20 +165,16 @@ def _thesis_model(dataset: str, fast: bool) -> PoseModel:
             ground_truth="encoders",
         )
     if dataset == "intel":
-        # One 180-beam laser at 5 Hz, positions within +-20 m: all beams are
-        # kept (every 2nd), and the target words cover 30 m at 1 cm.
-        features = ["scan.range_*", "odom.x", "odom.y", "odom.yaw", "stamp"]
-        common = {"decimate__steps": {"scan": 2}, "select__features": features}
+        settings = intel_model_settings()
+        common = settings["pipelines"]
         return PoseModel(
-            sync=SyncTopics(reference="scan", method="nearest"),
+            sync=SyncTopics(**settings["sync"]),
             orientation=make_orientation_pipeline(**common, **orientation_params),
             position=make_position_pipeline(
-                **common,
-                **position_params,
-                model__estimator__target_clip=3000,
+                **common, **position_params, **settings["position"]
             ),
-            ground_truth="ground_truth",
-            inputs=["scan", "odom"],
+            ground_truth=settings["ground_truth"],
+            inputs=settings["inputs"],
         )
     raise ConfigError(f"dataset must be one of {', '.join(DATASETS)}, got {dataset!r}")
 
@@ -282,12 +272,12 @@ def run_experiment(
     timings.update({f"fit {k}": v for k, v in model.fit_seconds_.items()})
     start = time.perf_counter()
     if model.pose is not None:
-        stages = pipeline_stages(model.pose_, X_test)
+        stages = predict_stages(model.pose_, X_test)
         yaw_stages = {k: v[:, 2] for k, v in stages.items()}
         xy_stages = {k: v[:, :2] for k, v in stages.items()}
     else:
-        yaw_stages = pipeline_stages(model.orientation_, X_test)
-        xy_stages = pipeline_stages(model.position_, X_test)
+        yaw_stages = predict_stages(model.orientation_, X_test)
+        xy_stages = predict_stages(model.position_, X_test)
     timings["predict"] = time.perf_counter() - start
     truths = {"target": truth}
     if dataset == "sim" and model.ground_truth != "ground_truth":
@@ -305,22 +295,6 @@ def run_experiment(
         timings=timings,
         room=room,
     )
-
-
-def poses_at(stamps: np.ndarray, poses: pd.DataFrame) -> pd.DataFrame:
-    """``poses`` (``stamp, x, y, yaw``) at ``stamps``, nearest message first.
-
-    Examples
-    --------
-    >>> poses = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0],
-    ...                       "y": [0.0, 0.0], "yaw": [0.0, 0.5]})
-    >>> poses_at(np.array([0.9]), poses).to_numpy().tolist()
-    [[1.0, 0.0, 0.5]]
-    """
-    frame = SyncTopics(reference="ref", method="nearest").fit_transform(
-        {"ref": pd.DataFrame({STAMP: stamps}), "pose": poses}
-    )
-    return frame[["pose.x", "pose.y", "pose.yaw"]].set_axis(["x", "y", "yaw"], axis=1)
 
 
 def run_optiodom():
@@ -372,86 +346,3 @@ def run_optiodom():
         xy_stages={},
         timings={"total": time.perf_counter() - start},
     )
-
-
-def format_table(table: pd.DataFrame, digits: int = 3) -> str:
-    """A Markdown table of ``table`` (no extra dependency)."""
-
-    def cell(v):
-        if isinstance(v, float | np.floating):
-            return "" if np.isnan(v) else f"{v:.{digits}f}"
-        return str(v)
-
-    header = "| " + " | ".join(map(str, table.columns)) + " |"
-    rule = "|" + "|".join("---" for _ in table.columns) + "|"
-    body = [
-        "| " + " | ".join(cell(v) for v in row) + " |"
-        for row in table.itertuples(index=False)
-    ]
-    return "\n".join([header, rule, *body])
-
-
-def write_report(result: ExperimentResult, out) -> Path:
-    """Write ``report.md`` and its figures into the folder ``out``.
-
-    Returns
-    -------
-    path : pathlib.Path
-        The report file.
-    """
-    from .plotting import plot_axis, plot_error, plot_trajectory
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = [
-        f"# seq2seq_pose demo: {result.dataset}",
-        "",
-        format_table(result.table),
-        "",
-    ]
-    lines += [
-        "Timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items()),
-        "",
-    ]
-    if result.xy_stages:
-        truth = result.truth["target"]
-        axes = {
-            "yaw": (np.degrees(truth["yaw"]), result.yaw_stages, "deg"),
-            "x": (truth["x"], {s: v[:, 0] for s, v in result.xy_stages.items()}, "m"),
-            "y": (truth["y"], {s: v[:, 1] for s, v in result.xy_stages.items()}, "m"),
-        }
-        figures = {
-            f"{name}.png": plot_axis(result.stamps, true, stages, name=name, unit=unit)
-            for name, (true, stages, unit) in axes.items()
-        }
-        figures |= {
-            "error.png": plot_error(
-                result.stamps,
-                {
-                    s: metrics.euclidean_error(truth[["x", "y"]].to_numpy(), v)
-                    for s, v in result.xy_stages.items()
-                },
-            ),
-            "trajectory.png": plot_trajectory(
-                # on simulated data, the collision-free true path under both
-                result.truth.get("true pose", truth)[["x", "y"]].to_numpy(),
-                {
-                    **(
-                        {"training target": truth[["x", "y"]].to_numpy()}
-                        if "true pose" in result.truth
-                        else {}
-                    ),
-                    "filtered": result.xy_stages["filtered"],
-                },
-                room=result.room,
-            ),
-        }
-        import matplotlib.pyplot as plt
-
-        for name, fig in figures.items():
-            fig.savefig(out / name, dpi=110)
-            plt.close(fig)
-            lines += [f"![{name[:-4]}]({name})", ""]
-    path = out / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
-    return path

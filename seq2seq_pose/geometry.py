@@ -81,7 +81,7 @@ def _poses(p) -> np.ndarray:
 
 
 def compose(a, b) -> np.ndarray:
-    """``a ⊕ b``: pose ``b``, given in the frame of ``a``, in the frame of ``a``'s parent.
+    """``a ⊕ b``: pose ``b``, given in the frame of ``a``, in that of ``a``'s parent.
 
     Broadcasts over leading dimensions; yaw is wrapped.
 

@@ -38,7 +38,8 @@ from sklearn.metrics import get_scorer as _sklearn_get_scorer
 from sklearn.metrics import make_scorer
 
 from ._angles import angle_difference, wrap_angle
-from ._validation import require_columns
+from ._sync import SyncTopics
+from ._validation import STAMP, require_columns
 from .exceptions import DataWarning
 
 __all__ = [
@@ -52,6 +53,7 @@ __all__ = [
     "euclidean_error",
     "get_scorer",
     "get_scorer_names",
+    "poses_at",
     "relation_error",
     "rmse",
     "rmse_scorer",
@@ -673,3 +675,19 @@ def get_scorer(name: str) -> Callable:
             f"unknown scorer {name!r}: use one of {get_scorer_names()} or a "
             "scikit-learn scorer name (sklearn.metrics.get_scorer_names())"
         ) from None
+
+
+def poses_at(stamps: np.ndarray, poses: pd.DataFrame) -> pd.DataFrame:
+    """``poses`` (``stamp, x, y, yaw``) at ``stamps``, nearest message first.
+
+    Examples
+    --------
+    >>> poses = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0],
+    ...                       "y": [0.0, 0.0], "yaw": [0.0, 0.5]})
+    >>> poses_at(np.array([0.9]), poses).to_numpy().tolist()
+    [[1.0, 0.0, 0.5]]
+    """
+    frame = SyncTopics(reference="ref", method="nearest").fit_transform(
+        {"ref": pd.DataFrame({STAMP: stamps}), "pose": poses}
+    )
+    return frame[["pose.x", "pose.y", "pose.yaw"]].set_axis(["x", "y", "yaw"], axis=1)

@@ -50,6 +50,7 @@ from ._orientation import LSTMOrientationRegressor
 from ._position import Seq2SeqPositionTranslator
 from ._quaternion import QuatToYaw
 from ._relative import OdometryRelative
+from ._structure import predict_stages, row_context
 from ._tokenizer import CmTokenizer
 from ._validation import column, require_columns
 from .exceptions import RecordingError
@@ -58,9 +59,12 @@ __all__ = [
     "make_orientation_pipeline",
     "make_pose_pipeline",
     "make_position_pipeline",
+    "network_prefixes",
     "orientation_target",
     "pose_target",
     "position_target",
+    "predict_stages",
+    "row_context",
 ]
 
 
@@ -297,3 +301,34 @@ def pose_target(frame, topic="ground_truth") -> np.ndarray:
     columns = [column(topic, f) for f in ("x", "y", "yaw")]
     x, y, yaw = _target_columns(frame, columns, "pose_target").T
     return np.column_stack([x, y, np.degrees(yaw)])
+
+
+def network_prefixes(model) -> list[str]:
+    """``set_params`` prefixes of the networks of a model's pipelines.
+
+    Parameters
+    ----------
+    model : PoseModel
+        With the pipelines of this module (``pose``, or ``orientation`` and
+        ``position``), each possibly inside an
+        :class:`~seq2seq_pose.OdometryRelative`.
+
+    Returns
+    -------
+    prefixes : list of str
+        E.g. ``"position__model__estimator__"`` (one level deeper,
+        ``"position__estimator__model__estimator__"``, inside an
+        ``OdometryRelative``).
+
+    Examples
+    --------
+    >>> from seq2seq_pose import PoseModel
+    >>> network_prefixes(PoseModel(pose=make_pose_pipeline(relative=True)))
+    ['pose__estimator__model__estimator__']
+    """
+    names = ("pose",) if model.pose is not None else ("orientation", "position")
+    prefixes = []
+    for name in names:
+        wrapped = isinstance(getattr(model, name), OdometryRelative)
+        prefixes.append(f"{name}__{'estimator__' if wrapped else ''}model__estimator__")
+    return prefixes

@@ -18,11 +18,12 @@ from seq2seq_pose import (
     PoseModel,
     RecordingError,
 )
-from seq2seq_pose.experiment import format_table, run_experiment, write_report
+from seq2seq_pose.experiment import run_experiment
 from seq2seq_pose.pipelines import (
     make_orientation_pipeline,
     make_position_pipeline,
 )
+from seq2seq_pose.report import format_table, write_report
 
 # The tiny networks' tokenizer clips far readings and maps unseen values to
 # UNK_ID, each with a DataWarning: expected here (and tested below).

@@ -9,8 +9,11 @@ from sklearn.linear_model import LinearRegression
 from seq2seq_pose import OdometryRelative, RecordingError, SyncTopics
 from seq2seq_pose._angles import yaw_to_quat
 from seq2seq_pose.datasets import make_monarch_run
-from seq2seq_pose.experiment import pipeline_stages
-from seq2seq_pose.pipelines import make_position_pipeline, position_target
+from seq2seq_pose.pipelines import (
+    make_position_pipeline,
+    position_target,
+    predict_stages,
+)
 
 # The common checks of scikit-learn feed plain arrays; this meta-estimator reads
 # the odometry columns of a synchronized frame by name, so its contract is
@@ -100,7 +103,7 @@ def test_bad_input():
     assert "estimator_" not in vars(clone(OdometryRelative(LinearRegression())))
 
 
-def test_pipeline_stages_include_the_odometry():
+def test_predict_stages_include_the_odometry():
     run = make_monarch_run(10.0, random_state=0)
     X = SyncTopics().fit_transform(run)
     y = position_target(X)
@@ -110,9 +113,9 @@ def test_pipeline_stages_include_the_odometry():
         model__estimator__embedding_dim=4,
     )
     model = OdometryRelative(pipe).fit(X, y)
-    stages = pipeline_stages(model, X)
+    stages = predict_stages(model, X)
     assert set(stages) == {"raw", "median", "filtered"}
     odom = X[["odom.x", "odom.y"]].to_numpy()
-    inner = pipeline_stages(model.estimator_, X)
+    inner = predict_stages(model.estimator_, X)
     np.testing.assert_allclose(stages["raw"], inner["raw"] + odom)
     np.testing.assert_allclose(model.predict(X), stages["filtered"])

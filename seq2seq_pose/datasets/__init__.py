@@ -17,6 +17,7 @@ __getattr__, __dir__, __all__ = attach(
         "Room": "._room",
         "thesis_room": "._room",
         "load_intel_lab": "._intel",
+        "intel_model_settings": "._intel",
         "load_optiodom_square": "._optiodom",
         "split_recording": "._split",
     },

@@ -29,6 +29,37 @@ _MATCH_WINDOW = 0.01  # s: the corrected stamps have about 6 significant digits
 _MATCH_TOLERANCE = 1e-3  # m: same ranges up to float32 and 2-decimal printing
 
 
+def intel_model_settings() -> dict:
+    """How the demo's :class:`~seq2seq_pose.PoseModel` is set up for this recording.
+
+    One 180-beam laser at 5 Hz and positions within ±20 m: all beams are
+    kept (every 2nd), and the position target words cover 30 m at 1 cm. The
+    settings are plain values (no estimators), so the data set does not
+    depend on the pipelines built from them.
+
+    Returns
+    -------
+    settings : dict
+        ``sync`` (keyword arguments of :class:`~seq2seq_pose.SyncTopics`),
+        ``pipelines`` (``set_params`` of both pipelines), ``position`` (of the
+        position pipeline only), ``ground_truth`` and ``inputs`` (of
+        ``PoseModel``). A new dict at each call.
+
+    Examples
+    --------
+    >>> intel_model_settings()["sync"]
+    {'reference': 'scan', 'method': 'nearest'}
+    """
+    features = ["scan.range_*", "odom.x", "odom.y", "odom.yaw", "stamp"]
+    return {
+        "sync": {"reference": "scan", "method": "nearest"},
+        "pipelines": {"decimate__steps": {"scan": 2}, "select__features": features},
+        "position": {"model__estimator__target_clip": 3000},
+        "ground_truth": "ground_truth",
+        "inputs": ["scan", "odom"],
+    }
+
+
 def _data_dir():
     return files("seq2seq_pose.datasets") / "data" / "intel"
 
