@@ -19,7 +19,8 @@ import time
 
 import numpy as np
 
-from seq2seq_pose._fusion import compose, se2_increments
+from seq2seq_pose.geometry import increments as body_increments
+from seq2seq_pose.geometry import integrate
 
 # Fixed up front; the harness chooses among them on the training span only.
 # (Point-to-plane ICP on extruded points was always worse than GICP in trials
@@ -141,7 +142,7 @@ def icp_odometry(
     to_points = ScanPoints(geometry, ranges.shape[1], extrude)
     mount_m = _matrix(mount)
     mount_inv = np.linalg.inv(mount_m)
-    guesses = se2_increments(odometry)
+    guesses = body_increments(odometry)
     increments = np.zeros_like(guesses)
     failed = 0
     begin = time.perf_counter()
@@ -169,7 +170,7 @@ def icp_odometry(
             result_m = guess
         increments[k] = _pose(mount_m @ result_m @ mount_inv)
         previous = current
-    poses = compose(start, increments)
+    poses = integrate(start, increments)
     seconds = time.perf_counter() - begin
     return poses, {
         "ms_per_scan": 1e3 * seconds / max(len(ranges) - 1, 1),

@@ -32,9 +32,9 @@ from sklearn.pipeline import Pipeline
 
 from seq2seq_pose import OdometryRelative, PoseFusion, metrics
 from seq2seq_pose._filters import median_slope_filter
-from seq2seq_pose._fusion import compose, se2_increments
 from seq2seq_pose.exceptions import DataWarning
 from seq2seq_pose.experiment import make_joint_pipeline
+from seq2seq_pose.geometry import increments, integrate
 from seq2seq_pose.pipelines import predict_stages
 
 
@@ -146,8 +146,8 @@ def _timed(func, *args):
     summary="the odom topic's increments composed from the start pose",
 )
 def wheel_odometry(split, cache):
-    u = se2_increments(odometry_poses(split.test))
-    return Estimate({"raw": compose(_start_pose(split), u)})
+    u = increments(odometry_poses(split.test))
+    return Estimate({"raw": integrate(_start_pose(split), u)})
 
 
 def _icp(split, frame, start, variant) -> tuple[np.ndarray, dict]:

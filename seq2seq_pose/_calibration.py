@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from sklearn.base import clone
 
+from . import geometry
 from ._kinematics import MecanumOdometry, ticks_to_wheel_angles
 from ._validation import ENCODER_FIELDS, GROUND_TRUTH_FIELDS, check_recording
 from .exceptions import RecordingError
@@ -39,9 +40,13 @@ def _segments(recording, odometry: MecanumOdometry, segment: int):
     starts = np.arange(0, len(stamps) - segment, segment)
     ends = starts + segment
     heading = 0.5 * (th[starts] + th[ends])  # midpoint, as the integration
-    c, s = np.cos(heading), np.sin(heading)
-    dx, dy = x[ends] - x[starts], y[ends] - y[starts]
-    body = np.column_stack([c * dx + s * dy, -s * dx + c * dy, th[ends] - th[starts]])
+    # The displacement in the frame at the start point turned to the midpoint
+    # heading; the turn is the unwrapped yaw change, not the wrapped one.
+    body = geometry.relative(
+        np.column_stack([x[starts], y[starts], heading]),
+        np.column_stack([x[ends], y[ends], th[ends]]),
+    )
+    body[:, 2] = th[ends] - th[starts]
     cumulative = np.vstack([np.zeros(4), np.cumsum(dphi, axis=0)])
     return cumulative[ends] - cumulative[starts], body
 

@@ -137,10 +137,11 @@ from sklearn.utils._param_validation import (
 )
 from sklearn.utils.validation import check_is_fitted
 
-from ._angles import angle_difference, wrap_angle
+from . import geometry
 from .exceptions import DataWarning, RecordingError
+from .geometry import angle_difference, wrap_angle
 
-__all__ = ["FusionResult", "PoseFusion", "compose", "se2_increments"]
+__all__ = ["FusionResult", "PoseFusion"]
 
 _POSE_COLUMNS = ("x", "y", "yaw")
 # Smallest standard deviations used (m, rad): keeps the covariances invertible
@@ -162,58 +163,6 @@ _EYE = np.eye(3)
 _CORRECTION_SEGMENT = 10
 
 
-def se2_increments(poses: np.ndarray) -> np.ndarray:
-    """Body-frame motion between consecutive poses, ``inverse(p[k-1]) o p[k]``.
-
-    Parameters
-    ----------
-    poses : ndarray of shape (n, 3)
-        ``x, y, yaw`` (radians) in time order.
-
-    Returns
-    -------
-    ndarray of shape (n, 3)
-        ``dx`` (forward), ``dy`` (left), ``dyaw`` (wrapped) of each row; zero
-        for row 0.
-
-    Examples
-    --------
-    >>> p = np.array([[0.0, 0.0, np.pi / 2], [0.0, 1.0, np.pi]])
-    >>> se2_increments(p).round(6).tolist()
-    [[0.0, 0.0, 0.0], [1.0, 0.0, 1.570796]]
-    """
-    out = np.zeros_like(poses, dtype=np.float64)
-    prev, cur = poses[:-1], poses[1:]
-    c, s = np.cos(prev[:, 2]), np.sin(prev[:, 2])
-    dx, dy = (cur[:, :2] - prev[:, :2]).T
-    out[1:, 0] = c * dx + s * dy
-    out[1:, 1] = -s * dx + c * dy
-    out[1:, 2] = angle_difference(cur[:, 2], prev[:, 2])
-    return out
-
-
-def compose(start, increments) -> np.ndarray:
-    """Poses reached from ``start`` by composing body-frame ``increments``.
-
-    The inverse of :func:`se2_increments`: row ``k`` is
-    ``start o u_1 o ... o u_k`` (the increment of row 0 is ignored).
-
-    Examples
-    --------
-    >>> u = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, np.pi / 2], [1.0, 0.0, 0.0]])
-    >>> compose([0.0, 0.0, 0.0], u).round(6).tolist()
-    [[0.0, 0.0, 0.0], [1.0, 0.0, 1.570796], [1.0, 1.0, 1.570796]]
-    """
-    u = np.asarray(increments, dtype=np.float64)
-    start = np.asarray(start, dtype=np.float64)
-    yaw = start[2] + np.concatenate([[0.0], np.cumsum(u[1:, 2])])
-    # Each increment is applied at the heading reached before it.
-    c, s = np.cos(yaw[:-1]), np.sin(yaw[:-1])
-    step = np.column_stack([c * u[1:, 0] - s * u[1:, 1], s * u[1:, 0] + c * u[1:, 1]])
-    xy = start[:2] + np.vstack([np.zeros((1, 2)), np.cumsum(step, axis=0)])
-    return np.column_stack([xy, wrap_angle(yaw)])
-
-
 def _robust_std(errors: np.ndarray) -> np.ndarray:
     """1.4826 x the median absolute deviation of each column (NaN ignored)."""
     centre = np.nanmedian(errors, axis=0)
@@ -231,8 +180,8 @@ def _fit_correction(odom: np.ndarray, truth: np.ndarray, rows) -> np.ndarray:
     """``M`` with ``truth increments ~ odometry increments @ M`` (least squares)."""
     pairs = [
         (
-            se2_increments(odom[idx[k::_CORRECTION_SEGMENT]])[1:],
-            se2_increments(truth[idx[k::_CORRECTION_SEGMENT]])[1:],
+            geometry.increments(odom[idx[k::_CORRECTION_SEGMENT]])[1:],
+            geometry.increments(truth[idx[k::_CORRECTION_SEGMENT]])[1:],
         )
         for idx in rows
         for k in range(_CORRECTION_SEGMENT)  # every phase: all rows count
@@ -764,12 +713,12 @@ class PoseFusion(BaseEstimator):
     own frame (it drifts), noisy measurements:
 
     >>> import numpy as np
-    >>> from seq2seq_pose._fusion import compose, se2_increments
+    >>> from seq2seq_pose.geometry import increments, integrate
     >>> rng = np.random.default_rng(0)
     >>> t = np.linspace(0, 6 * np.pi, 600)
     >>> truth = np.column_stack([2 * np.cos(t), 2 * np.sin(t), t + np.pi / 2])
     >>> truth[:, 2] = np.angle(np.exp(1j * truth[:, 2]))
-    >>> odom = compose([0.0, 0.0, 0.0], se2_increments(truth) * [1.03, 1.0, 1.02])
+    >>> odom = integrate([0.0, 0.0, 0.0], increments(truth) * [1.03, 1.0, 1.02])
     >>> meas = truth + rng.normal(0, [0.1, 0.1, 0.05], truth.shape)
     >>> fusion = PoseFusion().fit(odom, meas, truth)
     >>> fusion.measurement_std_.round(2).tolist()
@@ -857,8 +806,8 @@ class PoseFusion(BaseEstimator):
         self.measurement_std_ = std
 
         # Increments within each group only (row 0 of each has none).
-        u_odom = np.vstack([se2_increments(odom[idx])[1:] for idx in rows])
-        u_true = np.vstack([se2_increments(true[idx])[1:] for idx in rows])
+        u_odom = np.vstack([geometry.increments(odom[idx])[1:] for idx in rows])
+        u_true = np.vstack([geometry.increments(true[idx])[1:] for idx in rows])
         self.odometry_matrix_ = np.eye(3)
         if self.odometry_correction == "linear":
             self.odometry_matrix_ = _fit_correction(odom, true, rows)
@@ -931,7 +880,9 @@ class PoseFusion(BaseEstimator):
         start = (
             odom[0] if initial_pose is None else self._initial_poses(initial_pose, 1)[0]
         )
-        return compose(start, se2_increments(odom) @ self.odometry_matrix_)
+        return geometry.integrate(
+            start, geometry.increments(odom) @ self.odometry_matrix_
+        )
 
     # -- filtering ----------------------------------------------------------
     def filter(self, odometry, measurements, groups=None, *, initial_pose=None):
@@ -1009,7 +960,7 @@ class PoseFusion(BaseEstimator):
         late = []
         for g, idx in enumerate(rows):
             start, x0 = _start(meas[idx], None if init is None else init[g], g, idx)
-            u = se2_increments(odom[idx]) @ getattr(self, "odometry_matrix_", _EYE)
+            u = geometry.increments(odom[idx]) @ getattr(self, "odometry_matrix_", _EYE)
             q = _process_variances(u, o_std)
             fp = _forward(u, q, meas[idx], noise, x0, start, self.mode == "smooth")
             if self.mode == "smooth":

@@ -168,7 +168,7 @@ def integrate_body_increments(
     poses : ndarray of shape (n + 1, 3)
         ``x, y, yaw`` before the first step and after each step. The yaw is
         continuous (not wrapped): wrap it with
-        :func:`seq2seq_pose._angles.wrap_angle`.
+        :func:`seq2seq_pose.geometry.wrap_angle`.
 
     Examples
     --------

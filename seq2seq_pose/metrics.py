@@ -37,10 +37,11 @@ import pandas as pd
 from sklearn.metrics import get_scorer as _sklearn_get_scorer
 from sklearn.metrics import make_scorer
 
-from ._angles import angle_difference, wrap_angle
+from . import geometry
 from ._sync import SyncTopics
 from ._validation import STAMP, require_columns
 from .exceptions import DataWarning
+from .geometry import angle_difference, wrap_angle
 
 __all__ = [
     "ErrorStats",
@@ -367,11 +368,13 @@ def ate(poses_true, poses_pred, align: bool = False) -> ErrorStats:
 
 def _relative(p1: np.ndarray, p2: np.ndarray, degrees: bool) -> np.ndarray:
     """``p2`` expressed in the frame of ``p1`` (rows of x, y, yaw)."""
-    yaw1 = np.radians(p1[:, 2]) if degrees else p1[:, 2]
-    c, s = np.cos(yaw1), np.sin(yaw1)
-    dx, dy = (p2[:, :2] - p1[:, :2]).T
-    dyaw = angle_difference(p2[:, 2], p1[:, 2], degrees)
-    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, dyaw])
+    if not degrees:
+        return geometry.relative(p1, p2)
+    # geometry works in radians: the frame's heading is converted, the yaw
+    # difference stays in degrees (wrapped at ±180 rather than converted).
+    rel = geometry.relative(np.column_stack([p1[:, :2], np.radians(p1[:, 2])]), p2)
+    rel[:, 2] = angle_difference(p2[:, 2], p1[:, 2], degrees)
+    return rel
 
 
 def _relation_errors(

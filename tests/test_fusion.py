@@ -14,10 +14,10 @@ from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.utils._param_validation import InvalidParameterError
 
-from seq2seq_pose import DataWarning, RecordingError, SyncTopics
+from seq2seq_pose import DataWarning, PoseFusion, RecordingError, SyncTopics
 from seq2seq_pose._angles import angle_difference, quat_to_yaw, wrap_angle
-from seq2seq_pose._fusion import PoseFusion, compose, se2_increments
 from seq2seq_pose.datasets import make_monarch_run
+from seq2seq_pose.geometry import increments, integrate
 from seq2seq_pose.metrics import ate, rpe, yaw_error, yaw_rmse
 
 MEAS_STD = np.array([0.1, 0.1, 0.05])
@@ -31,18 +31,18 @@ def make_truth(n=3000, rate=10.0):
     speed = 0.4 + 0.1 * np.sin(0.05 * t)
     turn = 0.25 + 0.3 * np.sin(0.03 * t)  # mostly left: yaw crosses +-pi often
     u = np.column_stack([speed, 0.02 * np.sin(0.2 * t), turn]) / rate
-    return compose([0.5, -0.3, 3.0], u)
+    return integrate([0.5, -0.3, 3.0], u)
 
 
 def make_odometry(truth, std=ODOM_STD, bias=ODOM_BIAS, seed=1):
     """Odometry in its own frame from noisy, biased true increments."""
     rng = np.random.default_rng(seed)
-    u = se2_increments(truth)
+    u = increments(truth)
     d = np.hypot(u[:, 0], u[:, 1])[:, None]
     sigma = np.sqrt((std[:, 0] * d) ** 2 + (std[:, 1] * np.abs(u[:, 2:])) ** 2)
     sigma = np.sqrt(sigma**2 + std[:, 2] ** 2)
     noisy = u * (1 + bias) + rng.normal(size=u.shape) * sigma
-    return compose([0.0, 0.0, 0.0], noisy)
+    return integrate([0.0, 0.0, 0.0], noisy)
 
 
 def make_measurements(truth, std=MEAS_STD, spike_rate=0.02, seed=2):
@@ -74,7 +74,7 @@ def data():
         "spikes": spikes,
         "yaw_spikes": yaw_spikes,
         # the odometry put in the world frame at the start, for comparisons
-        "odom_world": compose(truth[0], se2_increments(odom)),
+        "odom_world": integrate(truth[0], increments(odom)),
     }
 
 
@@ -251,7 +251,7 @@ def test_groups_restart_the_filter(data, fitted, mode):
     est = configured(fitted, mode=mode)
     a = slice(0, 1200)
     b = slice(1200, 2500)
-    odom_b = compose([10.0, -4.0, 1.0], se2_increments(data["odom"][b]))  # own frame
+    odom_b = integrate([10.0, -4.0, 1.0], increments(data["odom"][b]))  # own frame
     odom = np.vstack([data["odom"][a], odom_b])
     meas = np.vstack([data["meas"][a], data["meas"][b]])
     labels = np.r_[np.full(1200, "run2"), np.full(1300, "run1")]
@@ -501,7 +501,7 @@ def test_clone_and_pickle(data, fitted):
 
 def test_increments_and_compose_are_inverse(data):
     truth = data["truth"]
-    back = compose(truth[0], se2_increments(truth))
+    back = integrate(truth[0], increments(truth))
     np.testing.assert_allclose(back[:, :2], truth[:, :2])
     np.testing.assert_allclose(angle_difference(back[:, 2], truth[:, 2]), 0, atol=1e-9)
 
@@ -556,7 +556,7 @@ def test_correct_odometry_is_calibrated_dead_reckoning(data):
     test_odom = make_odometry(data["truth"], std=ODOM_STD * 0.1)
     start = data["truth"][0]
     corrected = fusion.correct_odometry(test_odom, initial_pose=start)
-    plain = compose(start, se2_increments(test_odom))
+    plain = integrate(start, increments(test_odom))
     np.testing.assert_allclose(corrected[0], start)
     error = {
         k: position_rmse(data["truth"], v) for k, v in (("c", corrected), ("p", plain))

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import geometry
+
 TWO_PI = 2.0 * np.pi
 _EPS = 1e-9  # rad: a beam through a corner counts for both edges
 _CHUNK = 16  # consecutive scans per block: their beam ranges overlap well
@@ -34,11 +36,13 @@ def _sensor_frame(
     origins: np.ndarray, headings: np.ndarray, segments: np.ndarray
 ) -> tuple[np.ndarray, ...]:
     """Segment end points in each sensor's frame, shapes (n_scans, n_segments)."""
-    c, s = np.cos(headings)[:, None], np.sin(headings)[:, None]
+    sensors = np.column_stack([origins[:, :2], headings])[:, None, :]
 
     def to_sensor(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        dx, dy = px[None, :] - origins[:, :1], py[None, :] - origins[:, 1:]
-        return c * dx + s * dy, c * dy - s * dx
+        # points as poses of yaw 0, broadcast against every sensor pose
+        points = np.column_stack([px, py, np.zeros_like(px)])[None, :, :]
+        local = geometry.relative(sensors, points)
+        return local[..., 0], local[..., 1]
 
     ax, ay = to_sensor(segments[:, 0], segments[:, 1])
     bx, by = to_sensor(segments[:, 2], segments[:, 3])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from .. import geometry
 from .._angles import quat_to_yaw, wrap_angle
 from .._validation import QUAT_FIELDS, STAMP, check_topic_frame, require_columns
 from ..exceptions import RecordingError
@@ -32,20 +33,21 @@ def _planar(frame, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _relative(xy_a, yaw_a, xy_b, yaw_b):
-    """Pose b in the frame of pose a (yaw difference unwrapped)."""
-    d = xy_b - xy_a
-    c, s = np.cos(yaw_a), np.sin(yaw_a)
-    return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]]), (
-        yaw_b - yaw_a
+    """Pose b in the frame of pose a (yaw difference unwrapped, so that the
+    residual spread between anchors keeps whole turns)."""
+    rel = geometry.relative(
+        np.column_stack([xy_a, yaw_a]), np.column_stack([xy_b, yaw_b])
     )
+    return rel[:, :2], yaw_b - yaw_a
 
 
 def _compose(xy_a, yaw_a, d_xy, d_yaw):
-    """Pose a followed by the motion ``(d_xy, d_yaw)`` expressed in its frame."""
-    c, s = np.cos(yaw_a), np.sin(yaw_a)
-    x = xy_a[:, 0] + c * d_xy[:, 0] - s * d_xy[:, 1]
-    y = xy_a[:, 1] + s * d_xy[:, 0] + c * d_xy[:, 1]
-    return np.column_stack([x, y]), yaw_a + d_yaw
+    """Pose a followed by the motion ``(d_xy, d_yaw)`` expressed in its frame
+    (yaw unwrapped, as :func:`_relative`)."""
+    moved = geometry.compose(
+        np.column_stack([xy_a, yaw_a]), np.column_stack([d_xy, d_yaw])
+    )
+    return moved[:, :2], yaw_a + d_yaw
 
 
 def anchor_odometry(corrected, odometry, *, stamps=None) -> pd.DataFrame:

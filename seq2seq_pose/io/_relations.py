@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .._angles import wrap_angle
+from .. import geometry
 from ..exceptions import RecordingError
+from ..geometry import wrap_angle
 from ._frames import reader_error
 
 RELATION_FIELDS = ("t1", "t2", "x", "y", "yaw")
@@ -143,9 +144,7 @@ def relation_errors(stamps, poses, relations, *, tol=1e-3):
     i = _lookup(stamps, relations["t1"].to_numpy(np.float64), tol)
     j = _lookup(stamps, relations["t2"].to_numpy(np.float64), tol)
     truth = relations[["x", "y", "yaw"]].to_numpy(np.float64)
-    dx, dy = (poses[j, :2] - poses[i, :2]).T
-    c, s = np.cos(poses[i, 2]), np.sin(poses[i, 2])
-    rel_x, rel_y = c * dx + s * dy, -s * dx + c * dy  # rotate by -yaw(t1)
+    rel_x, rel_y = geometry.relative(poses[i], poses[j])[:, :2].T
     translation = np.hypot(rel_x - truth[:, 0], rel_y - truth[:, 1])
     rotation = np.abs(wrap_angle(poses[j, 2] - poses[i, 2] - truth[:, 2]))
     return translation, np.atleast_1d(rotation)
