@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from functools import lru_cache
 from numbers import Integral, Real
+from types import MappingProxyType
 
 import numpy as np
 import pandas as pd
@@ -105,6 +106,10 @@ def _same_columns(X: pd.DataFrame, estimator) -> bool:
     )
 
 
+THESIS_STEPS = MappingProxyType({"scan": 5, "scan2": 10})
+"""The beams the thesis keeps: every 5th of the front laser, every 10th of the rear."""
+
+
 class LidarDecimator(FrameTransformerMixin, BaseEstimator):
     """Keep every k-th beam of each laser topic; replace invalid readings.
 
@@ -117,10 +122,11 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
 
     Parameters
     ----------
-    steps : dict of str to int, default={"scan": 5, "scan2": 10}
-        Laser topic -> keep every ``step``-th beam (``step >= 1``). The default
-        is the thesis: 689 -> 138 front beams, 513 -> 52 rear beams. With an
-        empty dict, any 2D array passes through unchanged.
+    steps : dict of str to int or None, default=None
+        Laser topic -> keep every ``step``-th beam (``step >= 1``). None is
+        the thesis steps ``THESIS_STEPS``, ``{"scan": 5, "scan2": 10}``: 689 ->
+        138 front beams, 513 -> 52 rear beams. With an empty dict, any 2D
+        array passes through unchanged.
     fill : {"range_max", "range_min", "nan"} or float, default="range_max"
         Replacement of invalid readings: ``range_max`` reads as "no return"
         (the usual meaning of a dropout), ``range_min`` as "blocked", ``"nan"``
@@ -176,18 +182,19 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
     """
 
     _parameter_constraints = {
-        "steps": [dict],
+        "steps": [dict, None],
         "fill": [StrOptions(set(FILLS)), Real],
         "range_limits": [dict, None],
     }
 
-    # The thesis default (DESIGN.md); a dict, never mutated (clone copies it).
-    def __init__(
-        self, steps={"scan": 5, "scan2": 10}, fill="range_max", range_limits=None
-    ):
+    def __init__(self, steps=None, fill="range_max", range_limits=None):
         self.steps = steps
         self.fill = fill
         self.range_limits = range_limits
+
+    def _steps(self) -> dict:
+        """``steps``, None resolved to the thesis steps (a new dict)."""
+        return dict(THESIS_STEPS) if self.steps is None else self.steps
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y=None):
@@ -205,7 +212,7 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
         self : LidarDecimator
         """
         self._check_steps()
-        X = check_synchronized(self, X, reset=True, active=bool(self.steps))
+        X = check_synchronized(self, X, reset=True, active=bool(self._steps()))
         self.n_beams_, self.range_limits_, self.beams_ = {}, {}, {}
         if not isinstance(X, pd.DataFrame):
             self.columns_ = _check_feature_names_in(self, None)
@@ -213,14 +220,14 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
         names = [str(c) for c in X.columns]
         present = laser_topics(names)
         unknown = [
-            t for t in [*self.steps, *(self.range_limits or {})] if t not in present
+            t for t in [*self._steps(), *(self.range_limits or {})] if t not in present
         ]
         if unknown:
             raise RecordingError(
                 f"LidarDecimator: no laser columns for topic(s) {unknown} "
                 f"(steps / range_limits); laser topics present: {present}"
             )
-        for topic, step in self.steps.items():
+        for topic, step in self._steps().items():
             beams = beam_columns(names, topic)
             self.n_beams_[topic] = len(beams)
             self.beams_[topic] = np.asarray(beams[::step], dtype=object)
@@ -228,13 +235,13 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
             self._fill_value(topic)  # a fill that cannot be written fails here
         kept = {b for beams in self.beams_.values() for b in beams}
         dropped = {
-            b for t in self.steps for b in beam_columns(names, t) if b not in kept
+            b for t in self._steps() for b in beam_columns(names, t) if b not in kept
         }
         self.columns_ = np.asarray([n for n in names if n not in dropped], dtype=object)
         return self
 
     def _check_steps(self) -> None:
-        for topic, step in self.steps.items():
+        for topic, step in self._steps().items():
             if not isinstance(step, Integral) or isinstance(step, bool) or step < 1:
                 raise InvalidParameterError(
                     f"The 'steps' parameter of LidarDecimator must map laser topics "
@@ -316,11 +323,11 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
         same = isinstance(X, pd.DataFrame) and _same_columns(X, self)
         if isinstance(X, pd.DataFrame) and not same:
             self._check_beam_counts(X)
-        X = check_synchronized(self, X, reset=False, active=bool(self.steps))
+        X = check_synchronized(self, X, reset=False, active=bool(self._steps()))
         if not isinstance(X, pd.DataFrame):
             return X
         n_replaced, n_readings = {}, {}
-        if not self.steps:
+        if not self._steps():
             out = X.copy(deep=False)  # nothing to do: a lazy copy (CoW)
         else:
             plain = X.copy(deep=False)  # lazy (CoW); no attrs to copy per column
@@ -342,7 +349,7 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
 
     def _runs(self, names: tuple[str, ...]):
         """See :func:`_output_runs`."""
-        first = tuple((t, str(self.beams_[t][0])) for t in self.steps)
+        first = tuple((t, str(self.beams_[t][0])) for t in self._steps())
         return _output_runs(names, first)
 
     def _clean(self, X: pd.DataFrame, topic: str) -> tuple[np.ndarray, int]:
@@ -388,7 +395,7 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
             laser = {
                 t: dict(g) if isinstance(g, Mapping) else g for t, g in laser.items()
             }
-            for topic, step in self.steps.items():
+            for topic, step in self._steps().items():
                 geometry = laser.get(topic)
                 if isinstance(geometry, dict) and isinstance(
                     geometry.get("angle_increment"), Real
@@ -396,7 +403,7 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
                     geometry["angle_increment"] *= step
             attrs["laser"] = laser
         attrs["lidar"] = {
-            "steps": dict(self.steps),
+            "steps": dict(self._steps()),
             "fill": self.fill,
             "n_replaced": n_replaced,
             "n_readings": n_readings,

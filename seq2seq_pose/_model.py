@@ -28,6 +28,7 @@ from ._validation import (
     STAMP,
     check_recording,
     column,
+    first_non_numeric,
     is_range_field,
     real_values,
     split_column,
@@ -427,8 +428,7 @@ def _name_bad_inputs(frame: pd.DataFrame):
         for name in frame.columns:
             values = frame[name]
             if values.dtype.kind not in "biuf":
-                numeric = pd.to_numeric(values, errors="coerce")
-                if (numeric.isna() & values.notna()).any():
+                if first_non_numeric(values) is not None:
                     culprits.append(f"{name!r} (text)")
                 continue
             laser = is_range_field(split_column(str(name))[1])

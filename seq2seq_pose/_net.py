@@ -25,7 +25,6 @@ from contextvars import ContextVar
 from numbers import Integral, Real
 
 import numpy as np
-import pandas as pd
 import torch
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
@@ -36,6 +35,7 @@ from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
+from ._validation import first_non_numeric
 from .exceptions import ConfigError, RecordingError, Seq2SeqPoseError
 
 OPTIMIZERS = {
@@ -137,23 +137,6 @@ def check_callbacks(callbacks, owner: str, reserved=SKORCH_CALLBACKS) -> list:
                 f"[skorch.callbacks.EarlyStopping()]. Got {item!r} in {callbacks!r}."
             )
     return items
-
-
-def first_non_numeric(values) -> tuple | None:
-    """``(column, row, value)`` of the first entry of a 1D or 2D array-like
-    that is no number (text such as ``"far"``; numeric text passes), or None."""
-    frame = pd.DataFrame(values) if np.ndim(values) <= 2 else None
-    if frame is None:
-        return None
-    for column in frame.columns:
-        entries = frame[column]
-        if entries.dtype.kind in "biufc":
-            continue
-        numeric = pd.to_numeric(entries, errors="coerce")
-        bad = np.flatnonzero(numeric.isna().to_numpy() & entries.notna().to_numpy())
-        if bad.size:
-            return column, int(bad[0]), entries.iloc[bad[0]]
-    return None
 
 
 @contextmanager

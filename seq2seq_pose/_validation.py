@@ -306,3 +306,20 @@ def laser_geometry(frame: pd.DataFrame, topic: str) -> dict:
             except (TypeError, ValueError):
                 geometry[key] = frame.attrs[key]
     return geometry
+
+
+def first_non_numeric(values) -> tuple | None:
+    """``(column, row, value)`` of the first entry of a 1D or 2D array-like
+    that is no number (text such as ``"far"``; numeric text passes), or None."""
+    frame = pd.DataFrame(values) if np.ndim(values) <= 2 else None
+    if frame is None:
+        return None
+    for column in frame.columns:
+        entries = frame[column]
+        if entries.dtype.kind in "biufc":
+            continue
+        numeric = pd.to_numeric(entries, errors="coerce")
+        bad = np.flatnonzero(numeric.isna().to_numpy() & entries.notna().to_numpy())
+        if bad.size:
+            return column, int(bad[0]), entries.iloc[bad[0]]
+    return None

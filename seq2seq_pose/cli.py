@@ -120,13 +120,14 @@ def _demo(args) -> int:
 def _read(path, topics: dict | None = None) -> dict:
     """Read any recording; ``topics`` maps model topic names to file topics."""
     from .io import read_recording
+    from .io._frames import topic_key
 
     recording = read_recording(path)
     if not topics:
         return recording
     renamed = {}
     for name, source in topics.items():
-        key = source.lstrip("/").replace("/", "_")
+        key = topic_key(source)
         if key not in recording:
             raise ConfigError(
                 f"config: [topics] {name} = {source!r}: {path} has no such topic "

@@ -56,6 +56,10 @@ import copy
 import sys
 from pathlib import Path
 
+from ._kinematics import MecanumOdometry
+from ._lidar import THESIS_STEPS
+from ._model import PoseModel
+from ._sync import METHODS, SyncTopics
 from .exceptions import ConfigError
 
 if sys.version_info >= (3, 11):
@@ -63,30 +67,26 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-_METHODS = ("next", "previous", "nearest", "linear")
+# The defaults are the estimators' own, read from default instances, so a
+# configuration without a section builds what the estimators build by default.
+_METHODS = METHODS
+_SYNC_DEFAULTS = SyncTopics().get_params()
 
 DEFAULTS: dict = {
     "topics": {},
-    "sync": {"reference": "scan2", "method": "next", "tolerance": None},
-    "ground_truth": {"source": "encoders"},
+    "sync": {k: _SYNC_DEFAULTS[k] for k in ("reference", "method", "tolerance")},
+    "ground_truth": {"source": PoseModel().get_params()["ground_truth"]},
     "kinematics": {},
-    "decimate": {"steps": {"scan": 5, "scan2": 10}},
+    "decimate": {"steps": dict(THESIS_STEPS)},
     "orientation": {},
     "position": {},
     "pose": None,  # absent: the thesis's two networks
 }
 # sections whose keys are free (topic names, estimator parameters)
 _FREE = {"topics", "kinematics", "orientation", "position", "pose"}
-_KINEMATICS = {
-    "wheel_radius",
-    "lx",
-    "ly",
-    "ticks_per_rev",
-    "wheel_matrix",
-    "increments",
-    "counter_bits",
-    "integration",
-}
+# The robot's parameters of MecanumOdometry; the encoder columns and the start
+# pose belong to the recording, not to the configuration of a robot.
+_KINEMATICS = set(MecanumOdometry().get_params()) - {"columns", "initial_pose"}
 
 
 def _check_str(section: str, key: str, value, what: str) -> None:

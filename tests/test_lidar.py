@@ -11,22 +11,22 @@ from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import LidarDecimator, RecordingError, SyncTopics
-from seq2seq_pose._lidar import invalid_ranges
-
-EXPECTED_FAILED = {
-    "check_parameters_default_constructible": (
-        "the default of `steps` is the thesis dict {'scan': 5, 'scan2': 10} "
-        "(DESIGN.md); it is never mutated and clone copies it"
-    ),
-}
+from seq2seq_pose._lidar import THESIS_STEPS, invalid_ranges
 
 
-@parametrize_with_checks(
-    [LidarDecimator(steps={})], expected_failed_checks=lambda est: EXPECTED_FAILED
-)
+@parametrize_with_checks([LidarDecimator(steps={})])
 def test_sklearn_compatible(estimator, check):
     # With no laser topic to act on, any 2D array passes through unchanged.
     check(estimator)
+
+
+def test_steps_none_means_the_thesis_steps(synced):
+    assert LidarDecimator().steps is None
+    assert dict(THESIS_STEPS) == {"scan": 5, "scan2": 10}
+    default = LidarDecimator().fit_transform(synced)
+    thesis = LidarDecimator(steps={"scan": 5, "scan2": 10}).fit_transform(synced)
+    pd.testing.assert_frame_equal(default, thesis)
+    assert default.attrs["lidar"]["steps"] == {"scan": 5, "scan2": 10}
 
 
 @pytest.fixture
