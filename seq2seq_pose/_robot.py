@@ -1,4 +1,4 @@
-"""Constants of the thesis robot, MOnarCH (``../shared/data/monarch/NOTES.md``).
+"""Constants of the thesis robot, MOnarCH (from its driver manual and the thesis).
 
 Mecanum base, wheels numbered 1-4 counter-clockwise from the front-left one.
 Forward kinematics of the driver manual, with omega_k the wheel speeds (rad/s)

@@ -30,7 +30,7 @@ from seq2seq_pose.metrics import (
     yaw_rmse_scorer,
 )
 
-# the Freiburg files shipped in the package (copied from ../shared/data/freiburg)
+# the Freiburg benchmark files shipped in the package
 FREIBURG = Path(str(files("seq2seq_pose.datasets") / "data" / "intel"))
 
 
