@@ -58,19 +58,19 @@ from sklearn.base import clone  # noqa: E402
 from skorch.callbacks import Callback  # noqa: E402
 
 from seq2seq_pose import DataWarning, SyncTopics  # noqa: E402
-from seq2seq_pose._modules import SequenceCrossEntropy  # noqa: E402
-from seq2seq_pose._net import RowDataset, collate_batch, window_index  # noqa: E402
-from seq2seq_pose._orientation import LSTMOrientationRegressor  # noqa: E402
-from seq2seq_pose._position import Seq2SeqPositionTranslator  # noqa: E402
-from seq2seq_pose._tokenizer import END_ID, N_SPECIAL, START_ID  # noqa: E402
 from seq2seq_pose.datasets import make_monarch_run  # noqa: E402
 from seq2seq_pose.metrics import rmse, yaw_rmse  # noqa: E402
+from seq2seq_pose.nn._modules import SequenceCrossEntropy  # noqa: E402
+from seq2seq_pose.nn._net import RowDataset, collate_batch, window_index  # noqa: E402
+from seq2seq_pose.nn._orientation import LSTMOrientationRegressor  # noqa: E402
+from seq2seq_pose.nn._position import Seq2SeqPositionTranslator  # noqa: E402
 from seq2seq_pose.pipelines import (  # noqa: E402
     make_orientation_pipeline,
     make_position_pipeline,
     orientation_target,
     position_target,
 )
+from seq2seq_pose.preprocessing._tokenizer import END_ID, N_SPECIAL, START_ID  # noqa: E402
 
 
 def frames(duration: float, seed: int):

@@ -31,9 +31,9 @@ from sklearn.neighbors import KNeighborsRegressor
 from sklearn.pipeline import Pipeline
 
 from seq2seq_pose import OdometryRelative, PoseFusion, metrics
-from seq2seq_pose._filters import median_slope_filter
 from seq2seq_pose.exceptions import DataWarning
 from seq2seq_pose.experiment import make_joint_pipeline
+from seq2seq_pose.filters._median_slope import median_slope_filter
 from seq2seq_pose.geometry import increments, integrate
 from seq2seq_pose.pipelines import predict_stages
 

@@ -133,7 +133,7 @@ class PoseModel(BaseEstimator):
         self.inputs = inputs
 
     def _sync(self, topics):
-        from ._sync import SyncTopics
+        from .preprocessing._sync import SyncTopics
 
         sync = SyncTopics() if self.sync is None else clone(self.sync)
         return sync.set_params(topics=list(topics))
@@ -146,7 +146,7 @@ class PoseModel(BaseEstimator):
         """
         rec = check_recording(recording)
         if self.ground_truth == "encoders":
-            from ._kinematics import MecanumOdometry
+            from .odometry._kinematics import MecanumOdometry
 
             if "encoders" not in rec:
                 raise RecordingError(

@@ -15,10 +15,10 @@ from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import quat_to_yaw, wrap_angle
-from ._filters import _periods
 from ._structure import predict_stages, row_context
 from ._validation import QUAT_FIELDS, split_column
 from .exceptions import RecordingError
+from .filters._median_slope import _periods
 
 
 class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):

@@ -33,11 +33,11 @@ from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import wrap_angle
-from ._filters import MedianSlopeFilter
 from ._relative import OdometryRelative
 from ._structure import row_context
 from ._validation import LASER_ATTRS
 from .exceptions import ConfigError, DataWarning, RecordingError
+from .filters._median_slope import MedianSlopeFilter
 
 
 def _split(estimator) -> tuple[Pipeline | None, object]:

@@ -1,4 +1,5 @@
-"""The data model: names of topics and fields, and the checks every stage uses.
+"""The data model: names of topics and fields, the frame constructors, and the
+checks every stage uses.
 
 A *recording* is a ``dict[str, pandas.DataFrame]`` (topic name -> frame). Every
 frame has a float64 column ``stamp`` (seconds, strictly increasing once
@@ -9,6 +10,13 @@ Stamp policy (applied by :func:`check_topic_frame`): non-finite stamps are an
 error; out-of-order stamps are sorted (stable) and exact duplicates dropped,
 keeping the first message, each with a :class:`~seq2seq_pose.DataWarning`
 that counts them.
+
+Units: angles are radians in recordings, synchronized frames and poses.
+
+The constructors (:func:`laser_frame`, :func:`odom_frame`,
+:func:`planar_odom_frame`, :func:`pose_frame`, :func:`encoder_frame`) build
+the frames of each message layout from plain arrays; the readers, the
+simulator and the tests build frames through them.
 """
 
 from __future__ import annotations
@@ -19,6 +27,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 import pandas as pd
 
+from ._angles import yaw_to_quat
 from .exceptions import DataWarning, RecordingError
 
 STAMP = "stamp"
@@ -322,4 +331,73 @@ def first_non_numeric(values) -> tuple | None:
         bad = np.flatnonzero(numeric.isna().to_numpy() & entries.notna().to_numpy())
         if bad.size:
             return column, int(bad[0]), entries.iloc[bad[0]]
+    return None
+
+
+# --------------------------------------------------------------------------
+# frame constructors
+# --------------------------------------------------------------------------
+def _frame(stamps, values, fields) -> pd.DataFrame:
+    """One float64 frame ``stamp, *fields`` built from a single 2D block."""
+    stamps = np.asarray(stamps, np.float64)
+    values = np.asarray(values, np.float64).reshape(len(stamps), len(fields))
+    data = np.empty((len(stamps), len(fields) + 1))
+    data[:, 0] = stamps
+    data[:, 1:] = values
+    return pd.DataFrame(data, columns=[STAMP, *fields])
+
+
+def laser_frame(stamps, ranges, geometry: Mapping[str, float]) -> pd.DataFrame:
+    """Laser frame: ``stamp, range_0000 ...`` with ``geometry`` in ``attrs``.
+
+    Parameters
+    ----------
+    stamps : array-like of shape (n,)
+    ranges : array-like of shape (n, n_beams)
+    geometry : mapping
+        ``angle_min, angle_increment, range_min, range_max`` (floats).
+    """
+    ranges = np.asarray(ranges)
+    n_beams = ranges.shape[1] if ranges.ndim == 2 else 0
+    frame = _frame(stamps, ranges, [range_field(i) for i in range(n_beams)])
+    frame.attrs.update({k: float(geometry[k]) for k in LASER_ATTRS})
+    return frame
+
+
+def odom_frame(stamps, values) -> pd.DataFrame:
+    """Odometry frame ``stamp, x, y, qx, qy, qz, qw, vx, vy, wz``."""
+    return _frame(stamps, values, ODOM_FIELDS)
+
+
+def planar_odom_frame(stamps, x, y, yaw, vx=0.0, vy=0.0, wz=0.0) -> pd.DataFrame:
+    """Odometry frame of planar poses (yaw -> quaternion about z)."""
+    n = len(stamps)
+    qx, qy, qz, qw = yaw_to_quat(np.asarray(yaw, np.float64))
+    columns = [x, y, qx, qy, qz, qw, vx, vy, wz]
+    return odom_frame(stamps, np.column_stack([np.broadcast_to(c, n) for c in columns]))
+
+
+def pose_frame(stamps, values) -> pd.DataFrame:
+    """Planar pose frame ``stamp, x, y, yaw`` (the ground-truth layout)."""
+    return _frame(stamps, values, GROUND_TRUTH_FIELDS)
+
+
+def encoder_frame(stamps, ticks) -> pd.DataFrame:
+    """Encoder frame ``stamp, ticks_1 ... ticks_4`` (cumulative counts)."""
+    return _frame(stamps, ticks, ENCODER_FIELDS)
+
+
+def frame_layout(frame: pd.DataFrame) -> str | None:
+    """Which message layout a topic frame has: ``"laser"``, ``"odom"``,
+    ``"encoders"``, ``"pose"`` or ``None``."""
+    fields = [str(c) for c in frame.columns if c != STAMP]
+    if fields and fields == [range_field(i) for i in range(len(fields))]:
+        return "laser"
+    for layout, expected in (
+        ("odom", ODOM_FIELDS),
+        ("encoders", ENCODER_FIELDS),
+        ("pose", GROUND_TRUTH_FIELDS),
+    ):
+        if sorted(fields) == sorted(expected):
+            return layout
     return None

@@ -138,14 +138,14 @@ def _read(path, topics: dict | None = None) -> dict:
 
 
 def _model_from_config(config: dict):
-    from ._kinematics import MecanumOdometry
     from ._model import PoseModel
-    from ._sync import SyncTopics
+    from .odometry._kinematics import MecanumOdometry
     from .pipelines import (
         make_orientation_pipeline,
         make_pose_pipeline,
         make_position_pipeline,
     )
+    from .preprocessing._sync import SyncTopics
 
     steps = {"decimate__steps": config["decimate"]["steps"]}
     pipelines = {}

@@ -56,11 +56,11 @@ import copy
 import sys
 from pathlib import Path
 
-from ._kinematics import MecanumOdometry
-from ._lidar import THESIS_STEPS
 from ._model import PoseModel
-from ._sync import METHODS, SyncTopics
 from .exceptions import ConfigError
+from .odometry._kinematics import MecanumOdometry
+from .preprocessing._lidar import THESIS_STEPS
+from .preprocessing._sync import METHODS, SyncTopics
 
 if sys.version_info >= (3, 11):
     import tomllib

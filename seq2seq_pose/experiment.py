@@ -18,12 +18,12 @@ import pandas as pd
 from . import metrics
 from ._model import PoseModel
 from ._relative import OdometryRelative
-from ._sync import SyncTopics
 from ._validation import STAMP
 from .datasets._intel import intel_model_settings
 from .exceptions import ConfigError
 from .metrics import poses_at
 from .pipelines import network_prefixes, predict_stages
+from .preprocessing._sync import SyncTopics
 
 # The report and the pipeline helpers moved to the rooms of what they serve;
 # their names stay importable from here for code written against the earlier
@@ -309,9 +309,9 @@ def run_optiodom():
     result : ExperimentResult
         ``table`` has one row per held-out run and the mean.
     """
-    from ._calibration import calibrate_odometry
-    from ._kinematics import MecanumOdometry
     from .datasets import load_optiodom_square
+    from .odometry._calibration import calibrate_odometry
+    from .odometry._kinematics import MecanumOdometry
 
     start = time.perf_counter()
     data = load_optiodom_square()

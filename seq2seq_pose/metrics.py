@@ -38,10 +38,10 @@ from sklearn.metrics import get_scorer as _sklearn_get_scorer
 from sklearn.metrics import make_scorer
 
 from . import geometry
-from ._sync import SyncTopics
 from ._validation import STAMP, require_columns
 from .exceptions import DataWarning
 from .geometry import angle_difference, wrap_angle
+from .preprocessing._sync import SyncTopics
 
 __all__ = [
     "ErrorStats",

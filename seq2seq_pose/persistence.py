@@ -51,26 +51,98 @@ PAYLOAD = "model.skops"
 # that a model file may construct: this library's own code. Listed one by one
 # (no prefix match) so a file cannot name an arbitrary function of a module.
 TRUSTED_TYPES = (
-    "seq2seq_pose._columns.SelectColumns",
-    "seq2seq_pose._filters.MedianSlopeFilter",
-    "seq2seq_pose._fusion.PoseFusion",
-    "seq2seq_pose._kinematics.MecanumOdometry",
-    "seq2seq_pose._lidar.LidarDecimator",
     "seq2seq_pose._model.PoseModel",
-    "seq2seq_pose._modules.Seq2SeqNet",
-    "seq2seq_pose._modules.SequenceCrossEntropy",
-    "seq2seq_pose._modules.StackedLSTM",
-    "seq2seq_pose._orientation.LSTMOrientationRegressor",
-    "seq2seq_pose._position.Seq2SeqPositionTranslator",
-    "seq2seq_pose._quaternion.QuatToYaw",
     "seq2seq_pose._relative.OdometryRelative",
-    "seq2seq_pose._sync.SyncTopics",
-    "seq2seq_pose._tokenizer.CmTokenizer",
+    "seq2seq_pose.filters._fusion.PoseFusion",
+    "seq2seq_pose.filters._median_slope.MedianSlopeFilter",
+    "seq2seq_pose.nn._modules.Seq2SeqNet",
+    "seq2seq_pose.nn._modules.SequenceCrossEntropy",
+    "seq2seq_pose.nn._modules.StackedLSTM",
+    "seq2seq_pose.nn._orientation.LSTMOrientationRegressor",
+    "seq2seq_pose.nn._position.Seq2SeqPositionTranslator",
+    "seq2seq_pose.odometry._kinematics.MecanumOdometry",
+    "seq2seq_pose.preprocessing._columns.SelectColumns",
+    "seq2seq_pose.preprocessing._lidar.LidarDecimator",
+    "seq2seq_pose.preprocessing._quaternion.QuatToYaw",
+    "seq2seq_pose.preprocessing._sync.SyncTopics",
+    "seq2seq_pose.preprocessing._tokenizer.CmTokenizer",
     "torch.nn.modules.loss.MSELoss",
     "torch.nn.modules.loss.L1Loss",
     "torch.nn.modules.loss.HuberLoss",
     "torch.nn.modules.loss.CrossEntropyLoss",
 )
+
+# Class paths that files of format version 1 may name, old -> new: the classes
+# moved into subpackages (preprocessing, odometry, nn, filters). A file naming
+# an old path is read as if it named the new one, so it loads and predicts as
+# before; listed one by one, like TRUSTED_TYPES.
+RENAMED_TYPES = {
+    "seq2seq_pose._columns.SelectColumns": (
+        "seq2seq_pose.preprocessing._columns.SelectColumns"
+    ),
+    "seq2seq_pose._filters.MedianSlopeFilter": (
+        "seq2seq_pose.filters._median_slope.MedianSlopeFilter"
+    ),
+    "seq2seq_pose._fusion.PoseFusion": "seq2seq_pose.filters._fusion.PoseFusion",
+    "seq2seq_pose._kinematics.MecanumOdometry": (
+        "seq2seq_pose.odometry._kinematics.MecanumOdometry"
+    ),
+    "seq2seq_pose._lidar.LidarDecimator": (
+        "seq2seq_pose.preprocessing._lidar.LidarDecimator"
+    ),
+    "seq2seq_pose._modules.Seq2SeqNet": "seq2seq_pose.nn._modules.Seq2SeqNet",
+    "seq2seq_pose._modules.SequenceCrossEntropy": (
+        "seq2seq_pose.nn._modules.SequenceCrossEntropy"
+    ),
+    "seq2seq_pose._modules.StackedLSTM": "seq2seq_pose.nn._modules.StackedLSTM",
+    "seq2seq_pose._orientation.LSTMOrientationRegressor": (
+        "seq2seq_pose.nn._orientation.LSTMOrientationRegressor"
+    ),
+    "seq2seq_pose._position.Seq2SeqPositionTranslator": (
+        "seq2seq_pose.nn._position.Seq2SeqPositionTranslator"
+    ),
+    "seq2seq_pose._quaternion.QuatToYaw": (
+        "seq2seq_pose.preprocessing._quaternion.QuatToYaw"
+    ),
+    "seq2seq_pose._sync.SyncTopics": "seq2seq_pose.preprocessing._sync.SyncTopics",
+    "seq2seq_pose._tokenizer.CmTokenizer": (
+        "seq2seq_pose.preprocessing._tokenizer.CmTokenizer"
+    ),
+}
+
+
+def _renamed(payload: bytes) -> bytes:
+    """``payload`` with the old class paths of ``RENAMED_TYPES`` replaced by
+    the new ones in its skops schema; the same bytes when it names none."""
+    outer = zipfile.ZipFile(io.BytesIO(payload))
+    schema = json.loads(outer.read("schema.json"))
+    changed = False
+
+    def walk(node):
+        nonlocal changed
+        if isinstance(node, dict):
+            module, cls = node.get("__module__"), node.get("__class__")
+            new = RENAMED_TYPES.get(f"{module}.{cls}")
+            if isinstance(module, str) and new is not None:
+                node["__module__"], node["__class__"] = new.rsplit(".", 1)
+                changed = True
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(schema)
+    if not changed:
+        return payload
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as rewritten:
+        for item in outer.infolist():
+            data = outer.read(item.filename)
+            if item.filename == "schema.json":
+                data = json.dumps(schema).encode("utf-8")
+            rewritten.writestr(item, data)
+    return out.getvalue()
 
 
 def _versions() -> dict[str, str]:
@@ -124,7 +196,7 @@ def save_model(model, path, *, metadata: dict | None = None) -> None:
     """
     import skops.io
 
-    from ._net import PLAIN_STATE
+    from .nn._net import PLAIN_STATE
 
     token = PLAIN_STATE.set(True)
     try:
@@ -231,6 +303,7 @@ def load_model(path, *, trusted: bool = False):
 
         return joblib.load(path)
     info, payload = opened
+    payload = _renamed(payload)  # class paths of the flat layout
     saved = info.get("versions", {}).get("seq2seq_pose")
     if saved != __version__:
         warnings.warn(

@@ -43,17 +43,17 @@ import pandas as pd
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
-from ._columns import SelectColumns
-from ._filters import MedianSlopeFilter
-from ._lidar import LidarDecimator
-from ._orientation import LSTMOrientationRegressor
-from ._position import Seq2SeqPositionTranslator
-from ._quaternion import QuatToYaw
 from ._relative import OdometryRelative
 from ._structure import predict_stages, row_context
-from ._tokenizer import CmTokenizer
 from ._validation import column, require_columns
 from .exceptions import RecordingError
+from .filters._median_slope import MedianSlopeFilter
+from .nn._orientation import LSTMOrientationRegressor
+from .nn._position import Seq2SeqPositionTranslator
+from .preprocessing._columns import SelectColumns
+from .preprocessing._lidar import LidarDecimator
+from .preprocessing._quaternion import QuatToYaw
+from .preprocessing._tokenizer import CmTokenizer
 
 __all__ = [
     "make_orientation_pipeline",

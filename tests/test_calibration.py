@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from seq2seq_pose import MecanumOdometry, RecordingError
-from seq2seq_pose._calibration import calibrate_odometry
 from seq2seq_pose.datasets import load_optiodom_square
 from seq2seq_pose.metrics import ate, yaw_rmse
+from seq2seq_pose.odometry._calibration import calibrate_odometry
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,11 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import MedianSlopeFilter
-from seq2seq_pose._filters import median_slope_filter, rolling_median, slope_filter
+from seq2seq_pose.filters._median_slope import (
+    median_slope_filter,
+    rolling_median,
+    slope_filter,
+)
 
 # Default windows filter the predictions of rows that are not in time order
 # (the common checks shuffle, subsample and score random rows).

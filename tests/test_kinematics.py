@@ -20,13 +20,13 @@ from sklearn.utils._param_validation import InvalidParameterError
 
 from seq2seq_pose import MecanumOdometry, RecordingError
 from seq2seq_pose._angles import angle_difference
-from seq2seq_pose._kinematics import (
+from seq2seq_pose._robot import TICKS_PER_REV, WHEEL_RADIUS, monarch_wheel_matrix
+from seq2seq_pose.odometry._kinematics import (
     integrate_body_increments,
     ticks_to_wheel_angles,
     unwrap_counter,
     wheel_velocities_to_twist,
 )
-from seq2seq_pose._robot import TICKS_PER_REV, WHEEL_RADIUS, monarch_wheel_matrix
 
 TICKS_PER_METRE = TICKS_PER_REV / (2 * np.pi * WHEEL_RADIUS)
 

@@ -11,7 +11,7 @@ from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import LidarDecimator, RecordingError, SyncTopics
-from seq2seq_pose._lidar import THESIS_STEPS, invalid_ranges
+from seq2seq_pose.preprocessing._lidar import THESIS_STEPS, invalid_ranges
 
 
 @parametrize_with_checks([LidarDecimator(steps={})])

@@ -18,8 +18,8 @@ from skorch.callbacks import EarlyStopping
 from skorch.exceptions import DeviceWarning
 
 from seq2seq_pose import ConfigError, LSTMOrientationRegressor, RecordingError
-from seq2seq_pose._modules import StackedLSTM
-from seq2seq_pose._net import window_index
+from seq2seq_pose.nn._modules import StackedLSTM
+from seq2seq_pose.nn._net import window_index
 
 TINY = {"window": 3, "hidden_sizes": (4, 2), "max_epochs": 2, "random_state": 0}
 

@@ -74,7 +74,7 @@ def test_pose_model_round_trip_predicts_identically(fitted, run, tmp_path):
     info = read_metadata(path)
     assert info["user"] == {"topics": {"scan": "/scan"}}
     assert info["class"] == "seq2seq_pose._model.PoseModel"
-    assert "seq2seq_pose._orientation.LSTMOrientationRegressor" in info["classes"]
+    assert "seq2seq_pose.nn._orientation.LSTMOrientationRegressor" in info["classes"]
     assert set(info["versions"]) >= {"seq2seq_pose", "torch", "sklearn", "skorch"}
     # the file holds no pickle: nothing but the metadata, schema and .npy arrays
     with zipfile.ZipFile(io.BytesIO(zipfile.ZipFile(path).read(PAYLOAD))) as inner:

@@ -14,8 +14,8 @@ from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import DataWarning, RecordingError, Seq2SeqPositionTranslator
-from seq2seq_pose._modules import Seq2SeqNet, SequenceCrossEntropy
-from seq2seq_pose._tokenizer import N_SPECIAL, UNK_ID
+from seq2seq_pose.nn._modules import Seq2SeqNet, SequenceCrossEntropy
+from seq2seq_pose.preprocessing._tokenizer import N_SPECIAL, UNK_ID
 
 TINY = {"embedding_dim": 6, "hidden_size": 8, "max_epochs": 2, "random_state": 0}
 

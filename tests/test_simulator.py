@@ -335,7 +335,7 @@ def test_odometry_twist_is_in_the_body_frame(clean_run):
 
 
 def _wheel_odometry_error(recording):
-    odometry = pytest.importorskip("seq2seq_pose._kinematics").MecanumOdometry
+    odometry = pytest.importorskip("seq2seq_pose.odometry._kinematics").MecanumOdometry
     poses = odometry().fit_transform(recording["encoders"])
     truth = recording["ground_truth"]
     assert poses[["x", "y", "yaw"]].iloc[0].tolist() == [0.0, 0.0, 0.0]

@@ -27,7 +27,7 @@ from seq2seq_pose import (
     SyncTopics,
 )
 from seq2seq_pose._angles import quat_to_yaw, yaw_to_quat
-from seq2seq_pose._sync import match_stamps
+from seq2seq_pose.preprocessing._sync import match_stamps
 
 
 def frame(stamps, **fields):

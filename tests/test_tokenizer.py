@@ -13,7 +13,7 @@ from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import CmTokenizer, DataWarning, RecordingError
-from seq2seq_pose._tokenizer import (
+from seq2seq_pose.preprocessing._tokenizer import (
     END,
     END_ID,
     PAD,

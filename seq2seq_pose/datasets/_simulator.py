@@ -26,7 +26,6 @@ from sklearn.utils._param_validation import (
 )
 
 from .._angles import wrap_angle, yaw_to_quat
-from .._kinematics import integrate_body_increments, wheel_velocities_to_twist
 from .._robot import (
     FRONT_LASER_OFFSET,
     LX,
@@ -37,6 +36,7 @@ from .._robot import (
     monarch_wheel_matrix,
 )
 from .._validation import ENCODER_FIELDS, STAMP, range_field
+from ..odometry._kinematics import integrate_body_increments, wheel_velocities_to_twist
 from ._raycast import cast_rays
 from ._room import Room, thesis_room
 from ._trajectory import (

@@ -8,8 +8,8 @@ from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
 from sklearn.utils._param_validation import InvalidParameterError, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
-from ._validation import THESIS_FEATURES
-from .exceptions import RecordingError
+from .._validation import THESIS_FEATURES
+from ..exceptions import RecordingError
 
 
 class SelectColumns(TransformerMixin, BaseEstimator):

@@ -88,9 +88,9 @@ from sklearn.utils.metadata_routing import (
 )
 from sklearn.utils.validation import check_is_fitted
 
-from ._angles import wrap_angle
-from ._structure import row_context
-from ._validation import group_codes
+from .._angles import wrap_angle
+from .._structure import row_context
+from .._validation import group_codes
 
 _PERIODS = {None: np.nan, "radians": 2 * np.pi, "degrees": 360.0}
 
@@ -455,7 +455,7 @@ class MedianSlopeFilter(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
     ``fit`` fits a clone of ``estimator``; ``predict`` filters the clone's
     predictions per output column, rows taken in time order. The exact rules
     (edges, spikes, angles, causal windows) are in the module docstring of
-    ``seq2seq_pose._filters``; :meth:`filter` applies them to any array.
+    ``seq2seq_pose.filters._median_slope``; :meth:`filter` applies them to any array.
 
     Parameters
     ----------

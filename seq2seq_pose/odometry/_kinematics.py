@@ -22,10 +22,10 @@ from numpy.typing import ArrayLike
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
 from sklearn.utils._param_validation import Interval, InvalidParameterError, StrOptions
 
-from ._angles import wrap_angle
-from ._robot import LX, LY, TICKS_PER_REV, WHEEL_RADIUS, monarch_wheel_matrix
-from ._validation import ENCODER_FIELDS, STAMP, column, real_values
-from .exceptions import RecordingError
+from .._angles import wrap_angle
+from .._robot import LX, LY, TICKS_PER_REV, WHEEL_RADIUS, monarch_wheel_matrix
+from .._validation import ENCODER_FIELDS, STAMP, column, real_values
+from ..exceptions import RecordingError
 
 INTEGRATION_METHODS = ("midpoint", "exact", "euler")
 POSE_COLUMNS = (STAMP, "x", "y", "yaw")

@@ -12,10 +12,10 @@ from sklearn.base import BaseEstimator, _fit_context
 from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 
-from ._angles import quat_to_yaw, wrap_angle
+from .._angles import quat_to_yaw, wrap_angle
+from .._validation import QUAT_FIELDS, column, real_values, require_columns
+from ..exceptions import RecordingError
 from ._sync import FrameTransformerMixin, check_synchronized
-from ._validation import QUAT_FIELDS, column, real_values, require_columns
-from .exceptions import RecordingError
 
 
 def quaternion_columns(topic: str) -> list[str]:

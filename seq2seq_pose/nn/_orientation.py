@@ -11,6 +11,7 @@ from sklearn.base import _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from .._validation import group_codes
 from ._modules import StackedLSTM
 from ._net import (
     NeuralRegressor,
@@ -22,7 +23,6 @@ from ._net import (
     refuse_bools,
     window_index,
 )
-from ._validation import group_codes
 
 
 class LSTMOrientationRegressor(NeuralRegressor):

@@ -40,7 +40,7 @@ from sklearn.utils._param_validation import (
 )
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .exceptions import DataWarning, RecordingError
+from ..exceptions import DataWarning, RecordingError
 
 PAD_ID = 0
 UNK_ID = 1

@@ -137,9 +137,9 @@ from sklearn.utils._param_validation import (
 )
 from sklearn.utils.validation import check_is_fitted
 
-from . import geometry
-from .exceptions import DataWarning, RecordingError
-from .geometry import angle_difference, wrap_angle
+from .. import geometry
+from ..exceptions import DataWarning, RecordingError
+from ..geometry import angle_difference, wrap_angle
 
 __all__ = ["FusionResult", "PoseFusion"]
 
@@ -643,7 +643,7 @@ class PoseFusion(BaseEstimator):
     principled alternative to :class:`~seq2seq_pose.MedianSlopeFilter`: the
     noise levels are fitted on training data instead of windows chosen by
     hand, and the output keeps the odometry's local accuracy. The model, the
-    gating and the fit are described in the module :mod:`seq2seq_pose._fusion`.
+    gating and the fit are described in the module :mod:`seq2seq_pose.filters._fusion`.
 
     Parameters
     ----------

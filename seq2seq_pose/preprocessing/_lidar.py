@@ -19,9 +19,9 @@ from sklearn.base import BaseEstimator, _fit_context
 from sklearn.utils._param_validation import InvalidParameterError, StrOptions
 from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 
+from .._validation import is_range_field, laser_topics, split_column, topic_columns
+from ..exceptions import RecordingError
 from ._sync import FrameTransformerMixin, check_synchronized
-from ._validation import is_range_field, laser_topics, split_column, topic_columns
-from .exceptions import RecordingError
 
 FILLS = ("range_max", "range_min", "nan")
 

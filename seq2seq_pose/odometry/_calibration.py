@@ -7,10 +7,10 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from sklearn.base import clone
 
-from . import geometry
+from .. import geometry
+from .._validation import ENCODER_FIELDS, GROUND_TRUTH_FIELDS, check_recording
+from ..exceptions import RecordingError
 from ._kinematics import MecanumOdometry, ticks_to_wheel_angles
-from ._validation import ENCODER_FIELDS, GROUND_TRUTH_FIELDS, check_recording
-from .exceptions import RecordingError
 
 
 def _segments(recording, odometry: MecanumOdometry, segment: int):

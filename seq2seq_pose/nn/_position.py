@@ -11,6 +11,8 @@ from sklearn.base import _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from ..exceptions import DataWarning, RecordingError
+from ..preprocessing._tokenizer import END_ID, N_SPECIAL, START_ID, UNK_ID, CmTokenizer
 from ._modules import ATTENTIONS, CELLS, Seq2SeqNet, SequenceCrossEntropy
 from ._net import (
     NeuralRegressor,
@@ -19,8 +21,6 @@ from ._net import (
     check_finite,
     name_non_numeric,
 )
-from ._tokenizer import END_ID, N_SPECIAL, START_ID, UNK_ID, CmTokenizer
-from .exceptions import DataWarning, RecordingError
 
 MAX_TOKEN_ID = 2**31
 

@@ -35,8 +35,8 @@ from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
-from ._validation import first_non_numeric
-from .exceptions import ConfigError, RecordingError, Seq2SeqPoseError
+from .._validation import first_non_numeric
+from ..exceptions import ConfigError, RecordingError, Seq2SeqPoseError
 
 OPTIMIZERS = {
     "adam": torch.optim.Adam,

@@ -33,8 +33,8 @@ from sklearn.utils.validation import (
     validate_data,
 )
 
-from ._angles import angle_difference, wrap_angle
-from ._validation import (
+from .._angles import angle_difference, wrap_angle
+from .._validation import (
     QUAT_FIELDS,
     STAMP,
     check_recording,
@@ -43,7 +43,7 @@ from ._validation import (
     is_range_field,
     laser_geometry,
 )
-from .exceptions import DataWarning, RecordingError
+from ..exceptions import DataWarning, RecordingError
 
 METHODS = ("next", "previous", "nearest", "linear")
 

@@ -1,0 +1,25 @@
+"""The networks: torch modules and their scikit-learn (skorch) estimators.
+
+:class:`LSTMOrientationRegressor` (thesis §3.3.1) and
+:class:`Seq2SeqPositionTranslator` (§3.3.2) wrap the plain ``torch.nn``
+modules :class:`StackedLSTM` and :class:`Seq2SeqNet`. The only subpackage that
+imports torch.
+
+Examples
+--------
+>>> from seq2seq_pose.nn import LSTMOrientationRegressor
+>>> LSTMOrientationRegressor().window
+7
+"""
+
+from ._modules import Seq2SeqNet, SequenceCrossEntropy, StackedLSTM
+from ._orientation import LSTMOrientationRegressor
+from ._position import Seq2SeqPositionTranslator
+
+__all__ = [
+    "LSTMOrientationRegressor",
+    "Seq2SeqNet",
+    "Seq2SeqPositionTranslator",
+    "SequenceCrossEntropy",
+    "StackedLSTM",
+]
