@@ -36,10 +36,20 @@ def test_docs_build_strict(tmp_path):
 def public_identifiers():
     """``module.qualname`` of every public class and function of the packages."""
     import seq2seq_pose
-    from seq2seq_pose import datasets, io, pipelines
+    from seq2seq_pose import (
+        datasets,
+        filters,
+        geometry,
+        io,
+        nn,
+        odometry,
+        pipelines,
+        preprocessing,
+    )
 
     found = []
-    for package in (seq2seq_pose, io, datasets, pipelines):
+    packages = (seq2seq_pose, io, datasets, pipelines, geometry)
+    for package in (*packages, preprocessing, odometry, nn, filters):
         for name in package.__all__:
             obj = getattr(package, name)
             if callable(obj) and hasattr(obj, "__qualname__"):
