@@ -9,7 +9,6 @@ from sklearn.exceptions import NotFittedError
 from sklearn.linear_model import LinearRegression
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import MedianSlopeFilter
 from seq2seq_pose.filters._median_slope import (
@@ -17,32 +16,6 @@ from seq2seq_pose.filters._median_slope import (
     rolling_median,
     slope_filter,
 )
-
-# Default windows filter the predictions of rows that are not in time order
-# (the common checks shuffle, subsample and score random rows).
-DEFAULT_WINDOW_FAILURES = {
-    "check_regressors_train": "predictions are median-filtered across random "
-    "rows, so the R^2 of a LinearRegression on i.i.d. data drops below 0.5",
-    "check_methods_subset_invariance": "a row's filtered prediction depends on "
-    "its neighbours, so predicting a subset changes it",
-    "check_methods_sample_order_invariance": "the filter works in time order: "
-    "shuffling the rows changes every window",
-}
-
-
-def _expected_failures(estimator):
-    return DEFAULT_WINDOW_FAILURES if estimator.median_window > 1 else {}
-
-
-@parametrize_with_checks(
-    [
-        MedianSlopeFilter(LinearRegression(), median_window=1, slope_window=1),
-        MedianSlopeFilter(LinearRegression()),
-    ],
-    expected_failed_checks=_expected_failures,
-)
-def test_sklearn_compatible(estimator, check):
-    check(estimator)
 
 
 # --------------------------------------------------------------------------

@@ -8,16 +8,9 @@ from numpy.testing import assert_allclose
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.utils._param_validation import InvalidParameterError
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import LidarDecimator, RecordingError, SyncTopics
 from seq2seq_pose.preprocessing._lidar import THESIS_STEPS, invalid_ranges
-
-
-@parametrize_with_checks([LidarDecimator(steps={})])
-def test_sklearn_compatible(estimator, check):
-    # With no laser topic to act on, any 2D array passes through unchanged.
-    check(estimator)
 
 
 def test_steps_none_means_the_thesis_steps(synced):

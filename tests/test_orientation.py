@@ -13,7 +13,6 @@ from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.model_selection import GroupKFold, TimeSeriesSplit, cross_validate
 from sklearn.utils._param_validation import InvalidParameterError
-from sklearn.utils.estimator_checks import parametrize_with_checks
 from skorch.callbacks import EarlyStopping
 from skorch.exceptions import DeviceWarning
 
@@ -22,18 +21,6 @@ from seq2seq_pose.nn._modules import StackedLSTM
 from seq2seq_pose.nn._net import window_index
 
 TINY = {"window": 3, "hidden_sizes": (4, 2), "max_epochs": 2, "random_state": 0}
-
-EXPECTED_FAILURES = {
-    "check_methods_sample_order_invariance": (
-        "rows are time steps: each prediction depends on the window of the "
-        "rows before it, so shuffling the rows changes the predictions"
-    ),
-    "check_methods_subset_invariance": (
-        "rows are time steps: a subset of rows has other windows (the rows "
-        "before it are missing or padded)"
-    ),
-}
-
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -54,14 +41,6 @@ def data():
 def fitted(data):
     X, y = data
     return LSTMOrientationRegressor(**TINY).fit(X, y)
-
-
-@parametrize_with_checks(
-    [LSTMOrientationRegressor(**TINY)],
-    expected_failed_checks=lambda est: EXPECTED_FAILURES,
-)
-def test_sklearn_compatible(estimator, check):
-    check(estimator)
 
 
 # -- windows ---

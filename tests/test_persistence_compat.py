@@ -28,3 +28,80 @@ def test_a_version_1_model_file_predicts_bit_identically():
     poses = model.predict(make_monarch_run(duration=20.0, random_state=0))
     expected = np.load(DATA / "model_v1_poses.npy")
     np.testing.assert_array_equal(poses.to_numpy(), expected)
+
+
+# -- a clone and a save/load round trip for every trusted type --------------
+def _unfitted():
+    from sklearn.linear_model import LinearRegression
+
+    import seq2seq_pose as s2p
+
+    return {
+        "SelectColumns": s2p.SelectColumns(features=["odom.x"]),
+        "MedianSlopeFilter": s2p.MedianSlopeFilter(LinearRegression(), causal=True),
+        "PoseFusion": s2p.PoseFusion(mode="filter"),
+        "MecanumOdometry": s2p.MecanumOdometry(wheel_radius=0.06),
+        "LidarDecimator": s2p.LidarDecimator(steps={"scan": 3}),
+        "PoseModel": s2p.PoseModel(ground_truth="ground_truth"),
+        "LSTMOrientationRegressor": s2p.LSTMOrientationRegressor(window=3),
+        "Seq2SeqPositionTranslator": s2p.Seq2SeqPositionTranslator(hidden_size=8),
+        "QuatToYaw": s2p.QuatToYaw(degrees=False),
+        "OdometryRelative": s2p.OdometryRelative(LinearRegression(), base=("a",)),
+        "SyncTopics": s2p.SyncTopics(method="previous"),
+        "CmTokenizer": s2p.CmTokenizer(clip=500),
+    }
+
+
+# Trusted types that are parts of a fitted network, not estimators of their own.
+NETWORK_PARTS = {"StackedLSTM", "Seq2SeqNet", "SequenceCrossEntropy"}
+
+
+def test_every_trusted_type_has_a_round_trip():
+    from seq2seq_pose.persistence import TRUSTED_TYPES
+
+    ours = {t.rsplit(".", 1)[1] for t in TRUSTED_TYPES if t.startswith("seq2seq_pose.")}
+    assert ours == set(_unfitted()) | NETWORK_PARTS
+
+
+@pytest.mark.parametrize("name", sorted(_unfitted()))
+def test_clone_and_save_load_round_trip(name, tmp_path):
+    from sklearn.base import clone
+
+    from seq2seq_pose import save_model
+
+    estimator = _unfitted()[name]
+    cloned = clone(estimator)
+    assert type(cloned) is type(estimator)
+    assert repr(cloned.get_params()) == repr(estimator.get_params())
+    save_model(estimator, tmp_path / "model.zip")
+    loaded = load_model(tmp_path / "model.zip")
+    assert type(loaded) is type(estimator)
+    assert repr(loaded.get_params()) == repr(estimator.get_params())
+
+
+@pytest.mark.usefixtures("one_torch_thread")
+def test_the_network_parts_round_trip_in_a_fitted_network(tmp_path):
+    from sklearn.base import clone
+
+    from seq2seq_pose import (
+        LSTMOrientationRegressor,
+        Seq2SeqPositionTranslator,
+        save_model,
+    )
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(40, 3))
+    tokens = rng.integers(0, 40, size=(40, 4))
+    y = rng.normal(size=(40, 2))
+    for net, X_fit in (
+        (LSTMOrientationRegressor(window=3, hidden_sizes=(4, 1), max_epochs=1), X),
+        (
+            Seq2SeqPositionTranslator(hidden_size=8, embedding_dim=4, max_epochs=1),
+            tokens,
+        ),
+    ):
+        target = y[:, 0] if isinstance(net, LSTMOrientationRegressor) else y
+        fitted = clone(net).set_params(random_state=0).fit(X_fit, target)
+        save_model(fitted, tmp_path / "net.zip")
+        loaded = load_model(tmp_path / "net.zip")
+        np.testing.assert_array_equal(loaded.predict(X_fit), fitted.predict(X_fit))

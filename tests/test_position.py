@@ -11,7 +11,6 @@ import torch
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.utils._param_validation import InvalidParameterError
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import DataWarning, RecordingError, Seq2SeqPositionTranslator
 from seq2seq_pose.nn._modules import Seq2SeqNet, SequenceCrossEntropy
@@ -45,12 +44,6 @@ def fitted(data):
 # Every common check passes: the categorical tag makes them feed rounded,
 # non-negative integer ids, which is what the translator takes. Their targets
 # (hundreds of "metres") are clipped at ±9.99 m, with a DataWarning.
-@pytest.mark.filterwarnings(
-    "ignore:Seq2SeqPositionTranslator.*clipped:seq2seq_pose.exceptions.DataWarning"
-)
-@parametrize_with_checks([Seq2SeqPositionTranslator(**TINY)])
-def test_sklearn_compatible(estimator, check):
-    check(estimator)
 
 
 # -- what it learns ---

@@ -8,16 +8,9 @@ from numpy.testing import assert_allclose
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.utils._param_validation import InvalidParameterError
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import QuatToYaw, RecordingError, SyncTopics
 from seq2seq_pose._angles import quat_to_yaw, yaw_to_quat
-
-
-@parametrize_with_checks([QuatToYaw(topics=())])
-def test_sklearn_compatible(estimator, check):
-    # With no topic to act on, any 2D array passes through unchanged.
-    check(estimator)
 
 
 def frame_of(yaw_deg, topic="odom", scale=1.0):

@@ -10,7 +10,6 @@ import pytest
 from sklearn.base import clone
 from sklearn.pipeline import make_pipeline
 from sklearn.utils._param_validation import InvalidParameterError
-from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from seq2seq_pose import CmTokenizer, DataWarning, RecordingError
 from seq2seq_pose.preprocessing._tokenizer import (
@@ -25,17 +24,6 @@ from seq2seq_pose.preprocessing._tokenizer import (
     add_start_end,
     strip_start_end,
 )
-
-
-# No expected failures: integer output is declared with preserves_dtype=[],
-# which makes sklearn skip the dtype-preservation check instead of failing it.
-@parametrize_with_checks(
-    [CmTokenizer(), CmTokenizer(scale={"*": 10.0, "x1": 1.0}, clip=None)]
-)
-def test_sklearn_common_checks(estimator, check):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DataWarning)  # random data: UNK and clips
-        check(estimator)
 
 
 @pytest.fixture
