@@ -24,26 +24,16 @@ Run::
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 import warnings
-from pathlib import Path
 
-# Idle OpenMP threads sleep instead of spinning (see bench_estimators.py).
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import _preamble  # noqa: F401  (first: before numpy and torch)
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-try:
-    import seq2seq_pose  # noqa: F401
-except ImportError:  # run from a checkout without installing the package
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from seq2seq_pose import DataWarning, OdometryRelative, PoseModel, metrics  # noqa: E402
-from seq2seq_pose.datasets import make_monarch_run  # noqa: E402
-from seq2seq_pose.metrics import poses_at  # noqa: E402
-from seq2seq_pose.pipelines import make_pose_pipeline  # noqa: E402
+from seq2seq_pose import DataWarning, OdometryRelative, PoseModel, metrics
+from seq2seq_pose.datasets import make_monarch_run
+from seq2seq_pose.metrics import poses_at
+from seq2seq_pose.pipelines import make_pose_pipeline
 
 VARIANTS = {
     "thesis encoder (196 steps)": {},

@@ -36,41 +36,32 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 import warnings
-from pathlib import Path
 
-# Before torch loads libgomp: idle OpenMP threads sleep instead of spinning.
-# With the default policy, 2 torch threads on 2 cores that other processes
-# also use spin-wait for each other and epochs take 10-100x longer.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import _preamble  # noqa: F401  (first: before numpy and torch)
+import numpy as np
+import torch
+from sklearn.base import clone
+from skorch.callbacks import Callback
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-try:
-    import seq2seq_pose  # noqa: F401
-except ImportError:  # run from a checkout without installing the package
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from sklearn.base import clone  # noqa: E402
-from skorch.callbacks import Callback  # noqa: E402
-
-from seq2seq_pose import DataWarning, SyncTopics  # noqa: E402
-from seq2seq_pose.datasets import make_monarch_run  # noqa: E402
-from seq2seq_pose.metrics import rmse, yaw_rmse  # noqa: E402
-from seq2seq_pose.nn._modules import SequenceCrossEntropy  # noqa: E402
-from seq2seq_pose.nn._net import RowDataset, collate_batch, window_index  # noqa: E402
-from seq2seq_pose.nn._orientation import LSTMOrientationRegressor  # noqa: E402
-from seq2seq_pose.nn._position import Seq2SeqPositionTranslator  # noqa: E402
-from seq2seq_pose.pipelines import (  # noqa: E402
+from seq2seq_pose import (
+    DataWarning,
+    LSTMOrientationRegressor,
+    Seq2SeqPositionTranslator,
+    SyncTopics,
+)
+from seq2seq_pose.datasets import make_monarch_run
+from seq2seq_pose.metrics import rmse, yaw_rmse
+from seq2seq_pose.nn import SequenceCrossEntropy
+from seq2seq_pose.nn._net import RowDataset, collate_batch, window_index
+from seq2seq_pose.pipelines import (
     make_orientation_pipeline,
     make_position_pipeline,
     orientation_target,
     position_target,
 )
-from seq2seq_pose.preprocessing._tokenizer import END_ID, N_SPECIAL, START_ID  # noqa: E402
+from seq2seq_pose.preprocessing._tokenizer import END_ID, N_SPECIAL, START_ID
 
 
 def frames(duration: float, seed: int):

@@ -20,18 +20,14 @@ Run::
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from importlib.resources import as_file, files
 from pathlib import Path
 
-try:
-    import seq2seq_pose  # noqa: F401
-except ImportError:  # run from a checkout without installing the package
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import _preamble  # noqa: F401  (first: before numpy and torch)
 
-from seq2seq_pose.io import read_bag, write_bag  # noqa: E402
+from seq2seq_pose.io import read_bag, write_bag
 
 TOPICS = ("/scan", "/odom")
 

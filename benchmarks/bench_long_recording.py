@@ -19,22 +19,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import threading
 import time
 import warnings
-from pathlib import Path
 
-# Spinning OpenMP threads make torch many times slower on small shared CPUs
-# (as the CLI and the tests do); must be set before torch is imported.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-try:
-    import seq2seq_pose  # noqa: F401
-except ImportError:  # run from a checkout without installing the package
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import _preamble  # noqa: F401  (first: before numpy and torch)
 
 BLOCK_SECONDS = 600.0
 

@@ -21,21 +21,15 @@ from __future__ import annotations
 
 import argparse
 import gc
-import sys
 import time
 import tracemalloc
-from pathlib import Path
 
+import _preamble  # noqa: F401  (first: before numpy and torch)
 import numpy as np
 import pandas as pd
 
-try:
-    import seq2seq_pose  # noqa: F401
-except ImportError:  # run from a checkout without installing the package
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from seq2seq_pose import LidarDecimator, QuatToYaw, SyncTopics  # noqa: E402
-from seq2seq_pose._validation import range_field  # noqa: E402
+from seq2seq_pose import LidarDecimator, QuatToYaw, SyncTopics
+from seq2seq_pose.io import laser_frame
 
 
 def _stamps(rng, n: int, rate: float, offset: float) -> np.ndarray:
@@ -45,17 +39,13 @@ def _stamps(rng, n: int, rate: float, offset: float) -> np.ndarray:
 def _laser(rng, n, rate, offset, n_beams, range_min, range_max) -> pd.DataFrame:
     ranges = rng.uniform(range_min, range_max, (n, n_beams))
     ranges[rng.random((n, n_beams)) < 0.01] = np.inf  # no return
-    frame = pd.DataFrame(
-        ranges, columns=[range_field(i) for i in range(n_beams)], copy=False
-    )
-    frame.insert(0, "stamp", _stamps(rng, n, rate, offset))
-    frame.attrs.update(
-        angle_min=-np.pi / 2,
-        angle_increment=np.pi / (n_beams - 1),
-        range_min=range_min,
-        range_max=range_max,
-    )
-    return frame
+    geometry = {
+        "angle_min": -np.pi / 2,
+        "angle_increment": np.pi / (n_beams - 1),
+        "range_min": range_min,
+        "range_max": range_max,
+    }
+    return laser_frame(_stamps(rng, n, rate, offset), ranges, geometry)
 
 
 def make_recording(minutes: float = 60.0, seed: int = 0) -> dict[str, pd.DataFrame]:

@@ -26,32 +26,28 @@ Run::
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 import warnings
-from pathlib import Path
 
+import _preamble  # noqa: F401  (first: before numpy and torch)
 import numpy as np
 import torch
 
-try:
-    import seq2seq_pose  # noqa: F401
-except ImportError:  # run from a checkout without installing the package
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from seq2seq_pose import (  # noqa: E402
+from seq2seq_pose import (
     DataWarning,
     PoseModel,
     StreamingPoseEstimator,
     SyncTopics,
 )
-from seq2seq_pose._validation import LASER_ATTRS  # noqa: E402
-from seq2seq_pose.datasets import make_monarch_run  # noqa: E402
-from seq2seq_pose.pipelines import (  # noqa: E402
+from seq2seq_pose.datasets import make_monarch_run
+from seq2seq_pose.pipelines import (
     make_orientation_pipeline,
     make_position_pipeline,
 )
 
+# The laser geometry a laser frame keeps in ``attrs`` (docs/data.md), sent
+# with every scan message as a ROS LaserScan carries it.
+LASER_GEOMETRY = ("angle_min", "angle_increment", "range_min", "range_max")
 WARMUP = 20  # rows left out of the figures (first calls allocate)
 
 MODELS = {
@@ -83,7 +79,7 @@ def messages(model: PoseModel, recording) -> list:
     reference = model.sync_.reference
     for topic in model.inputs_:
         frame = recording[topic]
-        geometry = {k: frame.attrs[k] for k in LASER_ATTRS if k in frame.attrs}
+        geometry = {k: frame.attrs[k] for k in LASER_GEOMETRY if k in frame.attrs}
         fields = [c for c in frame.columns if c != "stamp"]
         values = frame[fields].to_numpy()
         for stamp, row in zip(frame["stamp"].to_numpy(), values, strict=True):

@@ -64,7 +64,11 @@ from _plot import write_plot  # noqa: E402
 from _report import write_markdown  # noqa: E402
 
 SECTIONS = ("room", "intel", "optiodom", "speed", "scaling")
-THESIS_RMSE = {"x_rmse_m": 0.317, "y_rmse_m": 0.283}
+from seq2seq_pose.experiment import THESIS_RMSE as _THESIS  # noqa: E402
+
+# The thesis's figures (one home: seq2seq_pose.experiment), as the report
+# prints them, to the millimetre.
+THESIS_RMSE = {f"{axis}_rmse_m": round(_THESIS[axis], 3) for axis in "xy"}
 PUBLISHED_INTEL = [  # Kümmerle et al. 2009, Table 1: the full run, all relations
     {"method": "scan matching", "trans_mean_m": 0.220, "trans_std_m": 0.296},
     {

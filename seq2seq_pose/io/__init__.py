@@ -1,5 +1,6 @@
 """Readers and writers: ROS bags, rostopic CSV exports, CARMEN logs, benchmark
-relations, OptiOdom runs and TUM trajectories, all to and from recordings.
+relations, OptiOdom runs and TUM trajectories, all to and from recordings;
+and the frame constructors a reader of another format builds them with.
 
 Examples
 --------
@@ -23,5 +24,11 @@ __getattr__, __dir__, __all__ = attach(
         "read_tum": "._tum",
         "write_tum": "._tum",
         "read_recording": "._dispatch",
+        # the data model's frame constructors, for readers of other formats
+        "laser_frame": "._frames",
+        "odom_frame": "._frames",
+        "planar_odom_frame": "._frames",
+        "pose_frame": "._frames",
+        "encoder_frame": "._frames",
     },
 )
