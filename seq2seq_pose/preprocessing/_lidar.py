@@ -21,7 +21,7 @@ from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 
 from .._validation import is_range_field, laser_topics, split_column, topic_columns
 from ..exceptions import RecordingError
-from ._sync import FrameTransformerMixin, check_synchronized
+from ._base import FrameTransformerMixin, check_synchronized
 
 FILLS = ("range_max", "range_min", "nan")
 

@@ -15,7 +15,7 @@ from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 from .._angles import quat_to_yaw, wrap_angle
 from .._validation import QUAT_FIELDS, column, real_values, require_columns
 from ..exceptions import RecordingError
-from ._sync import FrameTransformerMixin, check_synchronized
+from ._base import FrameTransformerMixin, check_synchronized
 
 
 def quaternion_columns(topic: str) -> list[str]:

@@ -28,9 +28,7 @@ from sklearn.utils._param_validation import (
     StrOptions,
 )
 from sklearn.utils.validation import (
-    _check_feature_names_in,
     check_is_fitted,
-    validate_data,
 )
 
 from .._angles import angle_difference, wrap_angle
@@ -594,62 +592,4 @@ class SyncTopics(TransformerMixin, BaseEstimator):
         tags.input_tags.two_d_array = False
         tags.input_tags.dict = True
         tags.input_tags.allow_nan = True
-        return tags
-
-
-def check_synchronized(estimator, X, *, reset: bool, active: bool):
-    """Check the input of a transformer of synchronized frames.
-
-    A DataFrame is returned as is, after its column names and count are
-    recorded (``reset=True``) or compared with ``fit`` (without converting it
-    to an array, which would copy a whole synchronized frame). Anything else
-    is an error while the transformer is ``active``; otherwise it is
-    validated as a 2D array and returned, so an inactive transformer (no
-    topics to act on) is a pass-through for any array.
-
-    Raises
-    ------
-    RecordingError
-        ``X`` is not a DataFrame while ``active``, or its columns differ from
-        those seen in ``fit``.
-    """
-    name = type(estimator).__name__
-    if isinstance(X, pd.DataFrame):
-        try:
-            validate_data(estimator, X, reset=reset, skip_check_array=True)
-        except ValueError as exc:
-            raise RecordingError(f"{name}: {exc}") from None
-        return X
-    if active:
-        raise RecordingError(
-            f"{name} needs a synchronized frame: a pandas.DataFrame with "
-            f"'topic.field' columns, as SyncTopics returns; got {type(X).__name__}"
-        )
-    return validate_data(estimator, X, reset=reset, ensure_all_finite=False)
-
-
-class FrameTransformerMixin(TransformerMixin):
-    """What the transformers of synchronized frames share: their output
-    columns ``columns_`` (learned in ``fit``) and their input tags."""
-
-    def get_feature_names_out(self, input_features=None):
-        """The output columns, learned in ``fit``.
-
-        Parameters
-        ----------
-        input_features : array-like of str, default=None
-            Must match the columns seen in ``fit`` when given.
-
-        Returns
-        -------
-        names : ndarray of str
-        """
-        check_is_fitted(self)
-        _check_feature_names_in(self, input_features)
-        return self.columns_.copy()
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.input_tags.allow_nan = True
-        tags.transformer_tags.preserves_dtype = ["float64", "float32"]
         return tags
