@@ -35,7 +35,7 @@ from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
-from .._validation import first_non_numeric
+from .._validation import first_non_numeric, group_codes
 from ..exceptions import ConfigError, RecordingError, Seq2SeqPoseError
 
 OPTIMIZERS = {
@@ -220,10 +220,10 @@ def window_index(
            [2, 2],
            [2, 3]])
     """
-    if groups is None:
+    # Only which rows share a group matters here, not the codes' order.
+    codes = group_codes(groups, n_rows)
+    if codes is None:
         codes = np.zeros(n_rows, dtype=np.intp)
-    else:
-        codes = np.unique(groups, return_inverse=True)[1].ravel()
     order = np.argsort(codes, kind="stable")
     sorted_codes = codes[order]
     positions = np.arange(n_rows)
