@@ -105,3 +105,39 @@ def test_torch_is_imported_under_nn_only():
             elif isinstance(node, ast.ImportFrom) and not node.level:
                 names = [node.module or ""]
             assert not any(n.split(".")[0] in ("torch", "skorch") for n in names), path
+
+
+# The layers of docs/api.md, bottom first; the package's __init__ (the lazy
+# front door) and the private helpers of the lazy loading are outside them.
+LAYERS = (
+    {"geometry", "_angles"},
+    {"exceptions", "_validation", "_robot", "_structure"},
+    {"preprocessing", "odometry", "nn", "filters", "io", "datasets", "metrics"},
+    {"pipelines", "_model", "_relative", "_streaming", "persistence", "config"},
+    {"experiment", "report", "plotting", "cli"},
+)
+OUTSIDE = {"", "_lazy", "_version"}
+
+
+def _layer(module: str) -> int | None:
+    top = module.removeprefix("seq2seq_pose").lstrip(".").split(".")[0]
+    if top in OUTSIDE:
+        return None
+    return next(i for i, names in enumerate(LAYERS) if top in names)
+
+
+def test_every_module_has_a_layer():
+    for module in import_graph():
+        _layer(module)  # StopIteration names a module missing from LAYERS
+
+
+def test_imports_point_down_the_layers():
+    upward = [
+        (module, target)
+        for module, targets in _package_inits(import_graph()).items()
+        for target in targets
+        if _layer(module) is not None
+        and _layer(target) is not None
+        and _layer(target) > _layer(module)
+    ]
+    assert upward == []
