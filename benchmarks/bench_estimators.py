@@ -53,15 +53,19 @@ from seq2seq_pose import (
 )
 from seq2seq_pose.datasets import make_monarch_run
 from seq2seq_pose.metrics import rmse, yaw_rmse
-from seq2seq_pose.nn import SequenceCrossEntropy
-from seq2seq_pose.nn._net import RowDataset, collate_batch, window_index
+from seq2seq_pose.nn import (
+    RowDataset,
+    SequenceCrossEntropy,
+    collate_batch,
+    window_index,
+)
 from seq2seq_pose.pipelines import (
     make_orientation_pipeline,
     make_position_pipeline,
     orientation_target,
     position_target,
 )
-from seq2seq_pose.preprocessing._tokenizer import END_ID, N_SPECIAL, START_ID
+from seq2seq_pose.preprocessing import END_ID, N_SPECIAL, START_ID
 
 
 def frames(duration: float, seed: int):

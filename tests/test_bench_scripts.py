@@ -45,3 +45,18 @@ def test_script_runs_on_tiny_settings(script):
     )
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.strip()
+
+
+@pytest.mark.parametrize("script", sorted(TINY))
+def test_script_imports_only_the_public_api(script):
+    import ast
+
+    tree = ast.parse((ROOT / "benchmarks" / script).read_text(encoding="utf-8"))
+    private = [
+        node.module
+        for node in ast.walk(tree)
+        if isinstance(node, ast.ImportFrom)
+        and (node.module or "").startswith("seq2seq_pose")
+        and any(part.startswith("_") for part in node.module.split("."))
+    ]
+    assert private == []

@@ -4,7 +4,9 @@
 :class:`LidarDecimator`, :class:`QuatToYaw`, :class:`SelectColumns` and
 :class:`CmTokenizer` are the transformers of the two pipelines, and
 :func:`add_start_end` / :func:`strip_start_end` frame the translator's target
-sentences. None of them imports torch.
+sentences; ``START_ID``, ``END_ID`` and ``N_SPECIAL`` are the special token
+ids every vocabulary of :class:`CmTokenizer` begins with. None of them imports
+torch.
 
 Examples
 --------
@@ -17,9 +19,19 @@ from ._columns import SelectColumns
 from ._lidar import LidarDecimator
 from ._quaternion import QuatToYaw
 from ._sync import SyncTopics
-from ._tokenizer import CmTokenizer, add_start_end, strip_start_end
+from ._tokenizer import (
+    END_ID,
+    N_SPECIAL,
+    START_ID,
+    CmTokenizer,
+    add_start_end,
+    strip_start_end,
+)
 
 __all__ = [
+    "END_ID",
+    "N_SPECIAL",
+    "START_ID",
     "CmTokenizer",
     "LidarDecimator",
     "QuatToYaw",
