@@ -23,11 +23,13 @@ from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
 from ._angles import wrap_angle
+from ._structure import row_context
 from ._validation import (
     GROUND_TRUTH_FIELDS,
     STAMP,
     check_recording,
     column,
+    first_non_numeric,
     is_range_field,
     real_values,
     split_column,
@@ -137,7 +139,7 @@ class PoseModel(BaseEstimator):
         self.inputs = inputs
 
     def _sync(self, topics):
-        from ._sync import SyncTopics
+        from .preprocessing._sync import SyncTopics
 
         sync = SyncTopics() if self.sync is None else clone(self.sync)
         return sync.set_params(topics=list(topics))
@@ -150,7 +152,7 @@ class PoseModel(BaseEstimator):
         """
         rec = check_recording(recording)
         if self.ground_truth == "encoders":
-            from ._kinematics import MecanumOdometry
+            from .odometry._kinematics import MecanumOdometry
 
             if "encoders" not in rec:
                 raise RecordingError(
@@ -366,7 +368,7 @@ class PoseModel(BaseEstimator):
         if chunk_size is None:
             return self.predict_frame(self.sync_.transform(topics))
         # Both pipelines read the same rows: the wider context serves both.
-        contexts = [_row_context(est) for est in self.estimators_.values()]
+        contexts = [row_context(est) for est in self.estimators_.values()]
         left, right = (max(c) for c in zip(*contexts))
         frames = _progress(
             self._synced_chunks(topics, int(chunk_size)),
@@ -472,37 +474,6 @@ def _from_start(estimator) -> bool:
     return bool(getattr(estimator, "predicts_from_start", False))
 
 
-def _row_context(estimator) -> tuple[int, int]:
-    """Rows before and after a row that its prediction depends on.
-
-    Summed along a pipeline: network windows (``window`` rows of history) and
-    the median/slope filters (centred, or trailing when ``causal``); other
-    steps work row by row.
-    """
-    from sklearn.pipeline import Pipeline
-
-    from ._filters import MedianSlopeFilter
-
-    if isinstance(estimator, Pipeline):
-        contexts = [_row_context(step) for _, step in estimator.steps]
-        return sum(c[0] for c in contexts), sum(c[1] for c in contexts)
-    left, right = 0, 0
-    if isinstance(estimator, MedianSlopeFilter):
-        median, slope = estimator.median_window, estimator.slope_window
-        if estimator.causal:
-            left = (median - 1) + (slope - 1) + 1
-        else:
-            left, right = median // 2 + slope // 2 + 1, median // 2 + slope // 2
-    window = getattr(estimator, "window", None)
-    if isinstance(window, Integral):
-        left += int(window) - 1
-    inner = getattr(estimator, "estimator_", None)
-    if inner is not None:
-        inner_left, inner_right = _row_context(inner)
-        left, right = left + inner_left, right + inner_right
-    return left, right
-
-
 @contextmanager
 def _name_bad_inputs(frame: pd.DataFrame):
     """Name the columns behind a pipeline's failed conversion to numbers.
@@ -523,8 +494,7 @@ def _name_bad_inputs(frame: pd.DataFrame):
         for name in frame.columns:
             values = frame[name]
             if values.dtype.kind not in "biuf":
-                numeric = pd.to_numeric(values, errors="coerce")
-                if (numeric.isna() & values.notna()).any():
+                if first_non_numeric(values) is not None:
                     culprits.append(f"{name!r} (text)")
                 continue
             laser = is_range_field(split_column(str(name))[1])

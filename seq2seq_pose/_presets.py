@@ -15,7 +15,6 @@ import numpy as np
 from sklearn.base import clone
 
 from ._model import PoseModel
-from ._sync import SyncTopics
 from ._validation import (
     GROUND_TRUTH_FIELDS,
     LASER_PREFIX,
@@ -24,6 +23,7 @@ from ._validation import (
     is_laser_frame,
 )
 from .exceptions import ConfigError, RecordingError
+from .preprocessing import SyncTopics
 
 __all__ = ["PRESETS", "make_model"]
 

@@ -182,7 +182,8 @@ def _writable_folder(path) -> Path:
 
 
 def _demo(args) -> int:
-    from .experiment import format_table, run_experiment, write_report
+    from .experiment import run_experiment
+    from .report import format_table, write_report
 
     out = _writable_folder(args.out)
     result = run_experiment(
@@ -204,13 +205,14 @@ def _demo(args) -> int:
 def _read(path, topics: dict | None = None) -> dict:
     """Read any recording; ``topics`` maps model topic names to file topics."""
     from .io import read_recording
+    from .io._frames import topic_key
 
     recording = read_recording(path)
     if not topics:
         return recording
     renamed = {}
     for name, source in topics.items():
-        key = source.lstrip("/").replace("/", "_")
+        key = topic_key(source)
         if key not in recording:
             raise ConfigError(
                 f"config: [topics] {name} = {source!r}: {path} has no such topic "
@@ -463,14 +465,14 @@ class _Atomic:
 
 # ------------------------------------------------------------------ fit
 def _model_from_config(config: dict):
-    from ._kinematics import MecanumOdometry
     from ._model import PoseModel
-    from ._sync import SyncTopics
+    from .odometry._kinematics import MecanumOdometry
     from .pipelines import (
         make_orientation_pipeline,
         make_pose_pipeline,
         make_position_pipeline,
     )
+    from .preprocessing._sync import SyncTopics
 
     steps = {"decimate__steps": config["decimate"]["steps"]}
     pipelines = {}

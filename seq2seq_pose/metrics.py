@@ -37,10 +37,13 @@ import pandas as pd
 from sklearn.metrics import get_scorer as _sklearn_get_scorer
 from sklearn.metrics import make_scorer
 
-from ._angles import angle_difference, quat_to_yaw, wrap_angle
-from ._validation import require_columns
+from . import geometry
+from ._angles import quat_to_yaw
+from ._validation import STAMP, require_columns
 from ._warnings import external_stacklevel
 from .exceptions import DataWarning
+from .geometry import angle_difference, wrap_angle
+from .preprocessing._sync import SyncTopics
 
 __all__ = [
     "ErrorStats",
@@ -53,6 +56,7 @@ __all__ = [
     "euclidean_error",
     "get_scorer",
     "get_scorer_names",
+    "poses_at",
     "relation_error",
     "rmse",
     "rmse_scorer",
@@ -373,11 +377,13 @@ def ate(poses_true, poses_pred, align: bool = False) -> ErrorStats:
 
 def _relative(p1: np.ndarray, p2: np.ndarray, degrees: bool) -> np.ndarray:
     """``p2`` expressed in the frame of ``p1`` (rows of x, y, yaw)."""
-    yaw1 = np.radians(p1[:, 2]) if degrees else p1[:, 2]
-    c, s = np.cos(yaw1), np.sin(yaw1)
-    dx, dy = (p2[:, :2] - p1[:, :2]).T
-    dyaw = angle_difference(p2[:, 2], p1[:, 2], degrees)
-    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, dyaw])
+    if not degrees:
+        return geometry.relative(p1, p2)
+    # geometry works in radians: the frame's heading is converted, the yaw
+    # difference stays in degrees (wrapped at ±180 rather than converted).
+    rel = geometry.relative(np.column_stack([p1[:, :2], np.radians(p1[:, 2])]), p2)
+    rel[:, 2] = angle_difference(p2[:, 2], p1[:, 2], degrees)
+    return rel
 
 
 def _relation_errors(
@@ -702,3 +708,19 @@ def get_scorer(name: str) -> Callable:
             f"unknown scorer {name!r}: use one of {get_scorer_names()} or a "
             "scikit-learn scorer name (sklearn.metrics.get_scorer_names())"
         ) from None
+
+
+def poses_at(stamps: np.ndarray, poses: pd.DataFrame) -> pd.DataFrame:
+    """``poses`` (``stamp, x, y, yaw``) at ``stamps``, nearest message first.
+
+    Examples
+    --------
+    >>> poses = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0],
+    ...                       "y": [0.0, 0.0], "yaw": [0.0, 0.5]})
+    >>> poses_at(np.array([0.9]), poses).to_numpy().tolist()
+    [[1.0, 0.0, 0.5]]
+    """
+    frame = SyncTopics(reference="ref", method="nearest").fit_transform(
+        {"ref": pd.DataFrame({STAMP: stamps}), "pose": poses}
+    )
+    return frame[["pose.x", "pose.y", "pose.yaw"]].set_axis(["x", "y", "yaw"], axis=1)

@@ -43,24 +43,28 @@ import pandas as pd
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
-from ._columns import SelectColumns
-from ._filters import MedianSlopeFilter
-from ._lidar import LidarDecimator
-from ._orientation import LSTMOrientationRegressor
-from ._position import Seq2SeqPositionTranslator
-from ._quaternion import QuatToYaw
 from ._relative import OdometryRelative
-from ._tokenizer import CmTokenizer
+from ._structure import predict_stages, row_context
 from ._validation import column, require_columns
 from .exceptions import ConfigError, RecordingError
+from .filters._median_slope import MedianSlopeFilter
+from .nn._orientation import LSTMOrientationRegressor
+from .nn._position import Seq2SeqPositionTranslator
+from .preprocessing._columns import SelectColumns
+from .preprocessing._lidar import LidarDecimator
+from .preprocessing._quaternion import QuatToYaw
+from .preprocessing._tokenizer import CmTokenizer
 
 __all__ = [
     "make_orientation_pipeline",
     "make_pose_pipeline",
     "make_position_pipeline",
+    "network_prefixes",
     "orientation_target",
     "pose_target",
     "position_target",
+    "predict_stages",
+    "row_context",
 ]
 
 
@@ -360,3 +364,34 @@ def make_motion_pipeline(network="lstm", **params) -> Pipeline:
         [("decimate", LidarDecimator()), ("motion", MotionFeatures()), *tail]
     )
     return pipeline.set_output(transform="pandas").set_params(**params)
+
+
+def network_prefixes(model) -> list[str]:
+    """``set_params`` prefixes of the networks of a model's pipelines.
+
+    Parameters
+    ----------
+    model : PoseModel
+        With the pipelines of this module (``pose``, or ``orientation`` and
+        ``position``), each possibly inside an
+        :class:`~seq2seq_pose.OdometryRelative`.
+
+    Returns
+    -------
+    prefixes : list of str
+        E.g. ``"position__model__estimator__"`` (one level deeper,
+        ``"position__estimator__model__estimator__"``, inside an
+        ``OdometryRelative``).
+
+    Examples
+    --------
+    >>> from seq2seq_pose import PoseModel
+    >>> network_prefixes(PoseModel(pose=make_pose_pipeline(relative=True)))
+    ['pose__estimator__model__estimator__']
+    """
+    names = ("pose",) if model.pose is not None else ("orientation", "position")
+    prefixes = []
+    for name in names:
+        wrapped = isinstance(getattr(model, name), OdometryRelative)
+        prefixes.append(f"{name}__{'estimator__' if wrapped else ''}model__estimator__")
+    return prefixes

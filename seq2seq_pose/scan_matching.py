@@ -38,7 +38,6 @@ from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
 from ._angles import quat_to_yaw
-from ._sync import FrameTransformerMixin
 from ._validation import (
     QUAT_FIELDS,
     STAMP,
@@ -50,6 +49,7 @@ from ._validation import (
     topic_columns,
 )
 from .exceptions import ConfigError, RecordingError
+from .preprocessing._base import FrameTransformerMixin
 
 __all__ = ["ScanMatcher", "odometry_poses"]
 

@@ -20,6 +20,7 @@ __getattr__, __dir__, __all__ = attach(
         "load_intel_lab": "._intel",
         "load_freiburg": "._freiburg",
         "load_mit_csail": "._freiburg",
+        "intel_model_settings": "._intel",
         "load_optiodom_square": "._optiodom",
         "split_recording": "._split",
     },

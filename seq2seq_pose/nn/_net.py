@@ -25,7 +25,6 @@ from contextvars import ContextVar
 from numbers import Integral, Real
 
 import numpy as np
-import pandas as pd
 import torch
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
@@ -36,8 +35,9 @@ from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
-from ._warnings import external_stacklevel
-from .exceptions import ConfigError, RecordingError, Seq2SeqPoseError
+from .._validation import first_non_numeric, group_codes
+from .._warnings import external_stacklevel
+from ..exceptions import ConfigError, RecordingError, Seq2SeqPoseError
 
 OPTIMIZERS = {
     "adam": torch.optim.Adam,
@@ -140,23 +140,6 @@ def check_callbacks(callbacks, owner: str, reserved=SKORCH_CALLBACKS) -> list:
     return items
 
 
-def first_non_numeric(values) -> tuple | None:
-    """``(column, row, value)`` of the first entry of a 1D or 2D array-like
-    that is no number (text such as ``"far"``; numeric text passes), or None."""
-    frame = pd.DataFrame(values) if np.ndim(values) <= 2 else None
-    if frame is None:
-        return None
-    for column in frame.columns:
-        entries = frame[column]
-        if entries.dtype.kind in "biufc":
-            continue
-        numeric = pd.to_numeric(entries, errors="coerce")
-        bad = np.flatnonzero(numeric.isna().to_numpy() & entries.notna().to_numpy())
-        if bad.size:
-            return column, int(bad[0]), entries.iloc[bad[0]]
-    return None
-
-
 @contextmanager
 def name_non_numeric(owner: str, **arrays) -> Iterator[None]:
     """Turn a failed conversion to numbers (scikit-learn's ``could not convert
@@ -238,10 +221,10 @@ def window_index(
            [2, 2],
            [2, 3]])
     """
-    if groups is None:
+    # Only which rows share a group matters here, not the codes' order.
+    codes = group_codes(groups, n_rows)
+    if codes is None:
         codes = np.zeros(n_rows, dtype=np.intp)
-    else:
-        codes = np.unique(groups, return_inverse=True)[1].ravel()
     order = np.argsort(codes, kind="stable")
     sorted_codes = codes[order]
     positions = np.arange(n_rows)
@@ -654,6 +637,11 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         net.module_.load_state_dict(weights)
         net.history = History(plain["history"])
         return net
+
+    def row_context(self) -> tuple[int, int]:
+        """Rows before and after a row that its prediction depends on: none,
+        each row is predicted from itself (a windowed network says more)."""
+        return 0, 0
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

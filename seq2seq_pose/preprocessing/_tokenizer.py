@@ -40,8 +40,8 @@ from sklearn.utils._param_validation import (
 )
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from ._warnings import external_stacklevel
-from .exceptions import DataWarning, RecordingError
+from .._warnings import external_stacklevel
+from ..exceptions import DataWarning, RecordingError
 
 PAD_ID = 0
 UNK_ID = 1
