@@ -69,6 +69,7 @@ TRUSTED_TYPES = (
     "seq2seq_pose.preprocessing._tokenizer.CmTokenizer",
     "seq2seq_pose.localization.PoseTracker",
     "seq2seq_pose.localization._Method",
+    "seq2seq_pose.motion.MotionFeatures",
     "seq2seq_pose.scan_matching.ScanMatcher",
     "torch.nn.modules.loss.MSELoss",
     "torch.nn.modules.loss.L1Loss",

@@ -350,3 +350,19 @@ def test_streaming_gives_the_offline_poses(run, frame, candidate):
     np.testing.assert_allclose(
         geometry.angle_difference(online[:, 2], offline[:, 2]), 0, atol=1e-6
     )
+
+
+def test_a_best_model_file_predicts_what_the_model_did(run, tmp_path):
+    from seq2seq_pose import load_model, save_model
+
+    train, test = split_recording(run, 0.6, reference="scan")
+    model = make_model(train, preset="best")
+    model.set_params(pose__candidates=["odometry", "scan matching"])
+    model.set_params(pose__horizons=(1.0,))
+    model.fit(train)
+    save_model(model, tmp_path / "best.zip")
+    loaded = load_model(tmp_path / "best.zip")
+    assert loaded.selected_ == model.selected_
+    pd.testing.assert_frame_equal(
+        loaded.predict(_blind(test)), model.predict(_blind(test))
+    )

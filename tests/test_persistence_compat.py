@@ -49,11 +49,16 @@ def _unfitted():
         "OdometryRelative": s2p.OdometryRelative(LinearRegression(), base=("a",)),
         "SyncTopics": s2p.SyncTopics(method="previous"),
         "CmTokenizer": s2p.CmTokenizer(clip=500),
+        "PoseTracker": s2p.PoseTracker(candidates=["odometry"]),
+        "ScanMatcher": s2p.ScanMatcher(max_range=20.0),
+        "MotionFeatures": s2p.motion.MotionFeatures(mode="pair"),
     }
 
 
 # Trusted types that are parts of a fitted network, not estimators of their own.
 NETWORK_PARTS = {"StackedLSTM", "Seq2SeqNet", "SequenceCrossEntropy"}
+# ... and of a fitted PoseTracker (its selected method).
+NETWORK_PARTS |= {"_Method"}
 
 
 def test_every_trusted_type_has_a_round_trip():
