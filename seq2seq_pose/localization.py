@@ -417,6 +417,20 @@ class PoseTracker(RegressorMixin, BaseEstimator):
             )
         return names
 
+    def _keep(
+        self, X, selected, options, data, matchers=(None,), truth=None, stamps=None
+    ):
+        """Refit the selected candidate on all rows; set the fitted attributes."""
+        self.selected_ = selected
+        name, j = options[selected]
+        self.method_ = self._method(name)
+        self.method_.fit(data[j], truth, np.arange(len(X)), stamps)
+        self.correction_ = self.method_.summary()
+        self.matcher_ = matchers[j] if name in _NEEDS_MATCHING else None
+        self.n_features_in_ = X.shape[1]
+        self.feature_names_in_ = np.asarray(X.columns, dtype=object)
+        return self
+
     def _method(self, name: str) -> _Method:
         return _Method(name, self.window, self.alpha, self.horizons, self.network)
 
@@ -472,14 +486,25 @@ class PoseTracker(RegressorMixin, BaseEstimator):
                 f"(radians); got shape {truth.shape}"
             )
         names = self._candidates()
+        self.fit_seconds_, self.cv_results_ = {}, {}
         # As many folds as the rows allow, up to n_splits: a short recording
         # still gets a validated choice rather than an error.
         n_splits = min(self.n_splits, len(X) // (2 * self.window) - 1)
         if n_splits < 1:
-            raise RecordingError(
-                f"PoseTracker: {len(X)} rows are too few to validate on: one "
-                f"fold needs {4 * self.window} rows (window={self.window})"
+            if "odometry" not in names:
+                raise RecordingError(
+                    f"PoseTracker: {len(X)} rows are too few to validate on: one "
+                    f"fold needs {4 * self.window} rows (window={self.window})"
+                )
+            # Nothing can be validated: the odometry, which needs no fit, is
+            # the one choice that does no harm.
+            warn(
+                f"PoseTracker: {len(X)} rows are too few to validate on (one "
+                f"fold needs {4 * self.window}); keeping the odometry",
+                DataWarning,
             )
+            options = {"odometry": ("odometry", 0)}
+            return self._keep(X, "odometry", options, [self._data(X)], truth=truth)
         if n_splits < self.n_splits:
             warn(
                 f"PoseTracker: {len(X)} rows allow {n_splits} time-series "
@@ -488,7 +513,6 @@ class PoseTracker(RegressorMixin, BaseEstimator):
                 DataWarning,
             )
         blocks = np.array_split(np.arange(len(X)), n_splits + 1)
-        self.fit_seconds_ = {}
         start = time.perf_counter()
         matchers = [None]
         if _NEEDS_MATCHING & set(names):
@@ -500,7 +524,6 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         self.fit_seconds_["matching"] = time.perf_counter() - start
         start = time.perf_counter()
         stamps = self._stamps(X)
-        self.cv_results_ = {}
         options = {}  # label -> (candidate, matcher index)
         for name in names:
             uses = range(len(matchers)) if name in _NEEDS_MATCHING else [0]
@@ -530,15 +553,9 @@ class PoseTracker(RegressorMixin, BaseEstimator):
                     "folds": folds,
                 }
         # Ties go to the earlier (simpler) candidate: odometry first.
-        self.selected_ = min(options, key=lambda c: self.cv_results_[c]["score"])
-        name, j = options[self.selected_]
-        self.method_ = self._method(name)
-        self.method_.fit(data[j], truth, np.arange(len(X)), stamps)
-        self.correction_ = self.method_.summary()
-        self.matcher_ = matchers[j] if name in _NEEDS_MATCHING else None
+        selected = min(options, key=lambda c: self.cv_results_[c]["score"])
+        self._keep(X, selected, options, data, matchers, truth, stamps)
         self.fit_seconds_["selection"] = time.perf_counter() - start
-        self.n_features_in_ = X.shape[1]
-        self.feature_names_in_ = np.asarray(X.columns, dtype=object)
         return self
 
     def predict_increments(self, X) -> np.ndarray:

@@ -240,9 +240,12 @@ def test_pose_tracker_clones_and_checks_its_inputs(frame):
     with pytest.raises(RecordingError, match="finite rows"):
         PoseTracker(candidates=["odometry"]).fit(frame, np.zeros((3, 3)))
     with pytest.raises(RecordingError, match="too few"):
-        PoseTracker(candidates=["odometry"], window=500).fit(
+        PoseTracker(candidates=["scan matching"], window=500).fit(
             frame, frame[TRUTH].to_numpy()
         )
+    with pytest.warns(DataWarning, match="keeping the odometry"):
+        tiny = PoseTracker(window=500).fit(frame, frame[TRUTH].to_numpy())
+    assert tiny.selected_ == "odometry" and tiny.cv_results_ == {}
     with pytest.warns(DataWarning, match="allow 1 time-series fold"):
         short = PoseTracker(candidates=["odometry"], window=150).fit(
             frame, frame[TRUTH].to_numpy()
