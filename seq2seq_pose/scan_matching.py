@@ -173,6 +173,56 @@ class _Registration:
         )
         return base, inliers, ok
 
+    def _align(self, target, tree, points, guess):
+        """Register ``points`` to a preprocessed map from ``guess``.
+
+        Returns the matched pose, the inlier share and whether it is trusted
+        (converged, enough inliers, a small residual, a bounded correction).
+        """
+        p = self.p
+        source, _ = self.sg.preprocess_points(
+            points, p["downsampling"], num_neighbors=10
+        )
+
+        def align(start, distance):
+            return self.sg.align(
+                target,
+                source,
+                tree,
+                start,
+                registration_type=p["registration"],
+                max_correspondence_distance=distance,
+                max_iterations=p["max_iterations"],
+            )
+
+        fine = p["max_correspondence_distance"]
+        if p["coarse"] == "always" and p["coarse_distance"]:
+            start = align(_lift(guess), p["coarse_distance"]).T_target_source
+            result = align(start, fine)
+        else:
+            result = align(_lift(guess), fine)
+            poor = result.num_inliers / max(source.size(), 1) < p["min_inlier_ratio"]
+            if p["coarse"] == "when_poor" and p["coarse_distance"] and poor:
+                # A poor guess: pull it in with wide correspondences first.
+                start = align(_lift(guess), p["coarse_distance"]).T_target_source
+                result = align(start, fine)
+        matched = geometry.from_matrix(result.T_target_source)
+        correction = geometry.relative(guess, matched)
+        inliers = result.num_inliers / max(source.size(), 1)
+        residual = np.sqrt(result.error / max(result.num_inliers, 1))
+        max_shift, max_turn = p["max_correction"]
+        ok = bool(
+            result.converged
+            and inliers >= p["min_inlier_ratio"]
+            # Points scattered at random also find neighbours within the
+            # distance, but their residuals fill it evenly (rms ~0.7 x it);
+            # a registered structure leaves the sensor noise.
+            and residual <= p["max_residual"] * fine
+            and np.hypot(*correction[:2]) <= max_shift
+            and abs(correction[2]) <= max_turn
+        )
+        return matched, inliers, ok
+
     def _step(self, ranges: np.ndarray, odometry_increment: np.ndarray):
         p = self.p
         points = self._points(np.asarray(ranges, np.float64))
@@ -184,50 +234,7 @@ class _Registration:
         guess = geometry.compose(self.pose, odometry_increment)
         estimate, inliers, ok = guess, 0.0, False
         if len(points) >= _MIN_POINTS and self.map is not None:
-            source, _ = self.sg.preprocess_points(
-                points, p["downsampling"], num_neighbors=10
-            )
-            target, tree = self.map
-
-            def align(start, distance):
-                return self.sg.align(
-                    target,
-                    source,
-                    tree,
-                    start,
-                    registration_type=p["registration"],
-                    max_correspondence_distance=distance,
-                    max_iterations=p["max_iterations"],
-                )
-
-            fine = p["max_correspondence_distance"]
-            if p["coarse"] == "always" and p["coarse_distance"]:
-                start = align(_lift(guess), p["coarse_distance"]).T_target_source
-                result = align(start, fine)
-            else:
-                result = align(_lift(guess), fine)
-                poor = (
-                    result.num_inliers / max(source.size(), 1) < p["min_inlier_ratio"]
-                )
-                if p["coarse"] == "when_poor" and p["coarse_distance"] and poor:
-                    # A poor guess: pull it in with wide correspondences first.
-                    start = align(_lift(guess), p["coarse_distance"]).T_target_source
-                    result = align(start, fine)
-            matched = geometry.from_matrix(result.T_target_source)
-            correction = geometry.relative(guess, matched)
-            inliers = result.num_inliers / max(source.size(), 1)
-            residual = np.sqrt(result.error / max(result.num_inliers, 1))
-            max_shift, max_turn = p["max_correction"]
-            ok = bool(
-                result.converged
-                and inliers >= p["min_inlier_ratio"]
-                # Points scattered at random also find neighbours within the
-                # distance, but their residuals fill it evenly (rms ~0.7 x it);
-                # a registered structure leaves the sensor noise.
-                and residual <= p["max_residual"] * fine
-                and np.hypot(*correction[:2]) <= max_shift
-                and abs(correction[2]) <= max_turn
-            )
+            matched, inliers, ok = self._align(*self.map, points, guess)
             if ok:
                 estimate = matched
         increment = geometry.relative(self.pose, estimate)
