@@ -105,6 +105,35 @@ def warn_if_constant(
     >>> print(caught[0].message)  # doctest: +ELLIPSIS
     predictions on the training data are nearly constant: x spread 0 m ...m)...
     """
+    message = constant_message(predicted, reference, what=what, share=share)
+    if message is None:
+        return False
+    warn(message, DataWarning)
+    return True
+
+
+_HINT = "train longer, or use the 'best' preset"
+
+
+def constant_message(
+    predicted,
+    reference,
+    *,
+    what: str = "the training data",
+    share: float = 0.05,
+    hint: str = _HINT,
+) -> str | None:
+    """The message of :func:`warn_if_constant`, or None where the predictions
+    move; for reports, which write the warning as a line instead of raising it
+    (``hint``: the advice that ends it).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> truth = pd.DataFrame({"x": [0.0, 1.0, 2.0], "y": 0.0, "yaw": 0.0})
+    >>> constant_message(truth, truth) is None
+    True
+    """
     flat = []
     for name, unit, circular in (
         ("x", "m", False),
@@ -120,11 +149,9 @@ def warn_if_constant(
         if target > 0 and got < share * target:
             flat.append(f"{name} spread {got:.4g} {unit} (targets {target:.4g} {unit})")
     if not flat:
-        return False
-    warn(
+        return None
+    return (
         f"predictions on {what} are nearly constant: {', '.join(flat)}; the "
         "networks have not learned the motion (too few epochs or too little "
-        "data?): train longer, or use the 'best' preset",
-        DataWarning,
+        f"data?): {hint}"
     )
-    return True

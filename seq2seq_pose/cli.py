@@ -183,7 +183,7 @@ def _writable_folder(path) -> Path:
 
 def _demo(args) -> int:
     from .experiment import run_experiment
-    from .report import format_table, write_report
+    from .report import constant_warnings, format_table, smoke_test_note, write_report
 
     out = _writable_folder(args.out)
     result = run_experiment(
@@ -194,11 +194,15 @@ def _demo(args) -> int:
         relative=args.relative,
         joint=args.joint,
     )
+    for line in [smoke_test_note(result), *constant_warnings(result)]:
+        if line:
+            print(line)
     print(format_table(result.table))
     print(
         "timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items())
     )
-    print(f"report: {write_report(result, out)}")
+    report = write_report(result, out)
+    print(f"report: {report} (figures for scripts: {report.parent / 'results.json'})")
     return 0
 
 

@@ -16,11 +16,13 @@ import numpy as np
 import pandas as pd
 
 from . import metrics
+from ._angles import quat_to_yaw
 from ._model import PoseModel
 from ._relative import OdometryRelative
 from ._validation import STAMP
 from .datasets._intel import intel_model_settings
 from .exceptions import ConfigError
+from .geometry import increments, integrate
 from .metrics import poses_at
 from .pipelines import network_prefixes, predict_stages
 from .preprocessing._sync import SyncTopics
@@ -37,6 +39,7 @@ __all__ = [
     "THESIS_RMSE",
     "make_demo_model",
     "make_joint_pipeline",
+    "odometry_baseline",
     "run_experiment",
     "run_optiodom",
 ]
@@ -47,6 +50,9 @@ THESIS_RMSE = {"x": 0.31688, "y": 0.28260}
 THESIS_TRAINING_HOURS = {"orientation": 1.0, "position": 2.5}
 DATASETS = ("sim", "intel", "optiodom")
 STAGES = ("raw", "median", "filtered")
+# What --fast changes (see run_experiment): run lengths (s) and epochs.
+FAST_DURATIONS = (150.0, 60.0)
+FAST_EPOCHS = {"orientation": 10, "position": 4}
 
 
 @dataclass
@@ -57,8 +63,11 @@ class ExperimentResult:
     ----------
     dataset : str
     table : pandas.DataFrame
-        One row per metric and reference: ``raw``, ``median``, ``filtered``
-        and the thesis's figure where it has one.
+        One row per metric and reference: the networks' ``raw``, ``median``,
+        ``filtered``; ``odometry``, the raw wheel odometry of the test run
+        (its increments composed from the reference's first pose: the
+        baseline the networks should beat); and the thesis's figure where it
+        has one.
     stamps : ndarray of shape (n,)
         Test stamps.
     truth : dict of str to pandas.DataFrame
@@ -71,6 +80,15 @@ class ExperimentResult:
         Seconds for data, each fit and prediction.
     room : Room or None
         The map to draw the trajectory on.
+    method : str
+        What was fitted: ``"thesis"``, ``"relative"``, ``"joint"`` (the demo's
+        networks) or ``"model"`` (one passed to :func:`run_experiment`).
+    fast : bool
+        Whether it ran with ``fast``.
+    smoke_test : str
+        With ``fast``, the line that says the run is a smoke test (few epochs,
+        short runs: not the thesis's figures), which the report and the
+        command line print; empty otherwise.
     """
 
     dataset: str
@@ -81,12 +99,36 @@ class ExperimentResult:
     xy_stages: dict = field(repr=False)
     timings: dict
     room: object = field(default=None, repr=False)
+    method: str = "thesis"
+    fast: bool = False
+    smoke_test: str = ""
+
+
+def _smoke_test(dataset: str, method: str, durations) -> str:
+    """The line that says a ``fast`` run is a smoke test."""
+    epochs = ""
+    if method in ("thesis", "relative"):
+        epochs = (
+            f", {FAST_EPOCHS['orientation']} orientation and "
+            f"{FAST_EPOCHS['position']} position epochs"
+        )
+    if dataset == "sim":
+        train, test = durations or FAST_DURATIONS
+        runs = f"simulated runs of {train:g} s and {test:g} s"
+    else:
+        runs = "the whole Intel recording"
+    return (
+        f"Smoke test (--fast): {runs}{epochs}. It checks that the pipeline "
+        "runs end to end; with so little training the networks barely learn, "
+        "so these are not the thesis's figures (run the demo without --fast "
+        "for the thesis-size experiment)."
+    )
 
 
 def _sim_data(fast: bool, seed: int, durations=None):
     from .datasets import make_monarch_run, thesis_room
 
-    duration = durations or ((150.0, 60.0) if fast else (600.0, 600.0))
+    duration = durations or (FAST_DURATIONS if fast else (600.0, 600.0))
     train = make_monarch_run(duration[0], "train", random_state=seed)
     test = make_monarch_run(duration[1], "test", random_state=seed + 1)
     return train, test, thesis_room().in_start_frame()
@@ -104,8 +146,8 @@ def _epochs(fast: bool) -> tuple[dict, dict]:
     if not fast:
         return {}, {}
     return (
-        {"model__estimator__max_epochs": 10},
-        {"model__estimator__max_epochs": 4},
+        {"model__estimator__max_epochs": FAST_EPOCHS["orientation"]},
+        {"model__estimator__max_epochs": FAST_EPOCHS["position"]},
     )
 
 
@@ -179,30 +221,54 @@ def _thesis_model(dataset: str, fast: bool) -> PoseModel:
     raise ConfigError(f"dataset must be one of {', '.join(DATASETS)}, got {dataset!r}")
 
 
-def _score(table_rows, name: str, truth: pd.DataFrame, yaw_stages, xy_stages):
+def odometry_baseline(X: pd.DataFrame, start) -> np.ndarray | None:
+    """The raw wheel odometry of the synchronized rows ``X`` as ``(n, 3)``
+    poses ``x, y, yaw`` (radians): its increments composed from ``start``
+    (the reference's pose at the first row, so that both share a frame);
+    None where ``X`` has no ``odom`` pose."""
+    if not {"odom.x", "odom.y"} <= set(X.columns) or not len(X):
+        return None
+    quaternion = [f"odom.{c}" for c in ("qx", "qy", "qz", "qw")]
+    if set(quaternion) <= set(X.columns):
+        yaw = quat_to_yaw(*(X[c].to_numpy(np.float64) for c in quaternion))
+    elif "odom.yaw" in X.columns:
+        yaw = X["odom.yaw"].to_numpy(np.float64)
+    else:
+        return None
+    poses = np.column_stack(
+        [X["odom.x"].to_numpy(np.float64), X["odom.y"].to_numpy(np.float64), yaw]
+    )
+    return integrate(np.asarray(start, np.float64), increments(poses))
+
+
+def _score(
+    table_rows, name: str, truth: pd.DataFrame, yaw_stages, xy_stages, odometry=None
+):
     xy_true = truth[["x", "y"]].to_numpy()
     yaw_true = np.degrees(truth["yaw"].to_numpy())
+    stages = {s: (yaw_stages[s], xy_stages[s]) for s in STAGES}
+    if odometry is not None:
+        stages["odometry"] = (np.degrees(odometry[:, 2]), odometry[:, :2])
 
-    def row(metric, values, thesis=np.nan):
+    def row(metric, score, thesis=np.nan):
+        values = {s: score(*v) for s, v in stages.items()}
+        values.setdefault("odometry", np.nan)
         table_rows.append(
             {"metric": metric, "reference": name, **values, "thesis": thesis}
         )
 
     row(
         "yaw RMSE (deg, wrapped)",
-        {s: metrics.yaw_rmse(yaw_true, yaw_stages[s], degrees=True) for s in STAGES},
+        lambda yaw, xy: metrics.yaw_rmse(yaw_true, yaw, degrees=True),
     )
-    row(
-        "yaw RMSE (deg, plain)",
-        {s: metrics.rmse(yaw_true, yaw_stages[s]) for s in STAGES},
-    )
+    row("yaw RMSE (deg, plain)", lambda yaw, xy: metrics.rmse(yaw_true, yaw))
     for i, axis in enumerate("xy"):
         row(
             f"{axis} RMSE (m)",
-            {s: metrics.rmse(xy_true[:, i], xy_stages[s][:, i]) for s in STAGES},
+            lambda yaw, xy, i=i: metrics.rmse(xy_true[:, i], xy[:, i]),
             THESIS_RMSE[axis],
         )
-    row("ATE (m)", {s: metrics.ate(xy_true, xy_stages[s]).rmse for s in STAGES})
+    row("ATE (m)", lambda yaw, xy: metrics.ate(xy_true, xy).rmse)
 
 
 def run_experiment(
@@ -228,7 +294,9 @@ def run_experiment(
         ``"optiodom"``: wheel-odometry calibration on OptiOdom (see
         :func:`run_optiodom`).
     fast : bool, default=False
-        Shorter runs and fewer epochs (about 2 minutes on 2 cores).
+        A smoke test: shorter runs (150 s and 60 s) and fewer epochs (10 and
+        4), about 30 s on 2 cores; the networks barely learn, so the figures
+        are not the thesis's.
     seed : int, default=0
         Seeds the simulated runs and the networks.
     verbose : int, default=0
@@ -249,6 +317,8 @@ def run_experiment(
     Returns
     -------
     result : ExperimentResult
+        Its table has the raw wheel odometry's figures beside the networks'
+        (column ``odometry``).
     """
     if dataset == "optiodom":
         return run_optiodom()
@@ -265,6 +335,9 @@ def run_experiment(
     timings["data"] = time.perf_counter() - start
     if model is None:
         model = make_demo_model(dataset, fast, relative, joint)
+        method = "joint" if joint else "relative" if relative else "thesis"
+    else:
+        method = "model"
     for prefix in network_prefixes(model):
         model.set_params(**{f"{prefix}random_state": seed, f"{prefix}verbose": verbose})
     X_test, truth = model.synchronize(test)
@@ -279,12 +352,15 @@ def run_experiment(
         yaw_stages = predict_stages(model.orientation_, X_test)
         xy_stages = predict_stages(model.position_, X_test)
     timings["predict"] = time.perf_counter() - start
+    start = time.perf_counter()
+    odometry = odometry_baseline(X_test, truth[["x", "y", "yaw"]].to_numpy()[0])
+    timings["odometry"] = time.perf_counter() - start
     truths = {"target": truth}
     if dataset == "sim" and model.ground_truth != "ground_truth":
         truths["true pose"] = poses_at(X_test[STAMP].to_numpy(), test["ground_truth"])
     rows = []
     for name, reference in truths.items():
-        _score(rows, name, reference, yaw_stages, xy_stages)
+        _score(rows, name, reference, yaw_stages, xy_stages, odometry)
     return ExperimentResult(
         dataset=dataset,
         table=pd.DataFrame(rows),
@@ -294,6 +370,9 @@ def run_experiment(
         xy_stages=xy_stages,
         timings=timings,
         room=room,
+        method=method,
+        fast=fast,
+        smoke_test=_smoke_test(dataset, method, durations) if fast else "",
     )
 
 

@@ -1,20 +1,53 @@
 """The demo's Markdown report: a metrics table and the figures of thesis chapter 4.
 
 :func:`write_report` writes what :func:`~seq2seq_pose.experiment.run_experiment`
-measured into a folder; :func:`format_table` is the Markdown table it (and the
-command line, and the benchmarks) print.
+measured into a folder: ``report.md`` with its figures, and ``results.json``
+(:func:`results_rows`, the same figures for scripts); :func:`format_table` is
+the Markdown table it (and the command line, and the benchmarks) print.
 """
 
 from __future__ import annotations
 
+import contextlib
+import json
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from . import metrics
+from ._warnings import constant_message
 
-__all__ = ["format_table", "write_report"]
+__all__ = [
+    "constant_warnings",
+    "format_table",
+    "results_rows",
+    "smoke_test_note",
+    "write_report",
+    "write_results",
+]
+
+# results.json: the table's metrics by their key there.
+_METRICS = {
+    "x RMSE (m)": "x_rmse_m",
+    "y RMSE (m)": "y_rmse_m",
+    "yaw RMSE (deg, wrapped)": "yaw_rmse_deg",
+    "ATE (m)": "ate_m",
+}
+_STAGES = ("raw", "median", "filtered")
+_CONSTANT_HINT = {
+    True: "this smoke test's figures say nothing about the method; run the "
+    "demo without --fast for the thesis-size experiment",
+    False: "these figures are those of a constant, not of a tracking method; "
+    "train longer or on more data",
+}
+ODOMETRY_NOTE = (
+    "`odometry`: the raw wheel odometry of the test run (its increments "
+    "composed from the reference's first pose), scored against the same "
+    "references: the baseline the networks should beat."
+)
 
 
 def format_table(table: pd.DataFrame, digits: int = 3) -> str:
@@ -34,8 +67,164 @@ def format_table(table: pd.DataFrame, digits: int = 3) -> str:
     return "\n".join([header, rule, *body])
 
 
+def smoke_test_note(result) -> str | None:
+    """The line that says a ``fast`` result is a smoke test (its
+    ``smoke_test``); None otherwise."""
+    return getattr(result, "smoke_test", "") or None
+
+
+def constant_warnings(result, share: float = 0.05) -> list[str]:
+    """A warning line for each filter stage whose predictions are (nearly)
+    constant on the test run (:func:`~seq2seq_pose._warnings.warn_if_constant`'s
+    test against the target); empty when they move."""
+    if not result.xy_stages or "target" not in result.truth:
+        return []
+    truth = result.truth["target"]
+    by_message: dict[str, list[str]] = {}
+    for stage, xy in result.xy_stages.items():
+        xy = np.asarray(xy)
+        predicted = pd.DataFrame(
+            {
+                "x": xy[:, 0],
+                "y": xy[:, 1],
+                "yaw": np.radians(np.asarray(result.yaw_stages[stage])),
+            }
+        )
+        message = constant_message(
+            predicted,
+            truth,
+            what="{stages}",
+            share=share,
+            hint=_CONSTANT_HINT[bool(getattr(result, "fast", False))],
+        )
+        if message is not None:
+            by_message.setdefault(message, []).append(stage)
+    return [
+        "Warning: " + message.replace("{stages}", f"the test run ({', '.join(stages)})")
+        for message, stages in by_message.items()
+    ]
+
+
+def _number(value):
+    value = float(value)
+    return value if np.isfinite(value) else None
+
+
+def results_rows(result) -> list[dict]:
+    """The figures of ``result`` as records for ``results.json``.
+
+    One record per method (the networks, ``"odometry"`` for the raw wheel
+    odometry: stage ``"raw"`` only), reference and stage, with ``x_rmse_m``,
+    ``y_rmse_m``, ``yaw_rmse_deg`` (wrapped), ``ate_m``, ``fit_s`` and
+    ``predict_s`` (None where not measured). On OptiOdom: one record per run
+    and odometry (``"nominal"``, ``"calibrated"``), against the motion capture.
+    """
+    if result.dataset == "optiodom":
+        return _optiodom_rows(result)
+    timings = result.timings
+    fit = [v for k, v in timings.items() if k.startswith("fit ")]
+    seconds = {
+        result.method: (sum(fit) if fit else None, timings.get("predict")),
+        "odometry": (0.0, timings.get("odometry")),
+    }
+    table = result.table
+    rows = []
+    for reference in dict.fromkeys(table["reference"]):
+        part = table[table["reference"] == reference].set_index("metric")
+        for method, stages in ((result.method, _STAGES), ("odometry", ("raw",))):
+            for stage in stages:
+                column = stage if method != "odometry" else "odometry"
+                if column not in part.columns:
+                    continue
+                values = {
+                    key: _number(part.at[metric, column])
+                    if metric in part.index
+                    else None
+                    for metric, key in _METRICS.items()
+                }
+                if all(v is None for v in values.values()):
+                    continue
+                fit_s, predict_s = seconds[method]
+                rows.append(
+                    {
+                        "method": method,
+                        "reference": reference,
+                        "stage": stage,
+                        **values,
+                        "fit_s": None if fit_s is None else _number(fit_s),
+                        "predict_s": None if predict_s is None else _number(predict_s),
+                    }
+                )
+    return rows
+
+
+def _optiodom_rows(result) -> list[dict]:
+    rows = []
+    for record in result.table.to_dict(orient="records"):
+        for method in ("nominal", "calibrated"):
+            rows.append(
+                {
+                    "method": method,
+                    "reference": "motion capture",
+                    "stage": "raw",
+                    "run": str(record["run"]),
+                    "x_rmse_m": None,
+                    "y_rmse_m": None,
+                    "yaw_rmse_deg": _number(record[f"{method} yaw RMS (deg)"]),
+                    "ate_m": _number(record[f"{method} position RMS (m)"]),
+                    "fit_s": None,
+                    "predict_s": None,
+                }
+            )
+    return rows
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` into a temporary file beside ``path``, then rename it
+    over ``path``: a failure part-way leaves the old file (or none)."""
+    try:
+        mode = path.stat().st_mode & 0o777
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        mode = 0o666 & ~mask
+    descriptor, temporary = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.", suffix=".part"
+    )
+    try:
+        with open(descriptor, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(temporary, mode)
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+        raise
+
+
+def write_results(result, out) -> Path:
+    """Write ``results.json`` (:func:`results_rows` and the run's settings,
+    timings and warnings) into the folder ``out``; returns its path."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    document = {
+        "dataset": result.dataset,
+        "method": getattr(result, "method", None),
+        "fast": bool(getattr(result, "fast", False)),
+        "smoke_test": smoke_test_note(result) is not None,
+        "timings_s": {k: _number(v) for k, v in result.timings.items()},
+        "warnings": constant_warnings(result),
+        "rows": results_rows(result),
+    }
+    path = out / "results.json"
+    _write_atomic(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
+    return path
+
+
 def write_report(result, out) -> Path:
-    """Write ``report.md`` and its figures into the folder ``out``.
+    """Write ``report.md``, its figures and ``results.json`` into ``out``.
 
     Parameters
     ----------
@@ -53,12 +242,15 @@ def write_report(result, out) -> Path:
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    lines = [
-        f"# seq2seq_pose demo: {result.dataset}",
-        "",
-        format_table(result.table),
-        "",
-    ]
+    lines = [f"# seq2seq_pose demo: {result.dataset}", ""]
+    note = smoke_test_note(result)
+    if note is not None:
+        lines += [f"**{note}**", ""]
+    for warning in constant_warnings(result):
+        lines += [f"**{warning}**", ""]
+    lines += [format_table(result.table), ""]
+    if "odometry" in result.table.columns:
+        lines += [ODOMETRY_NOTE, ""]
     lines += [
         "Timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items()),
         "",
@@ -102,6 +294,7 @@ def write_report(result, out) -> Path:
             fig.savefig(out / name, dpi=110)
             plt.close(fig)
             lines += [f"![{name[:-4]}]({name})", ""]
+    write_results(result, out)
     path = out / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
+    _write_atomic(path, "\n".join(lines))
     return path
