@@ -304,6 +304,54 @@ class RowDataset(torch.utils.data.Dataset):
         return Xb, (None if yb is None else yb[0])
 
 
+def _stopped_early(exc: KeyboardInterrupt) -> bool:
+    """Whether ``exc`` is skorch's ``EarlyStopping`` ending training (it
+    raises ``KeyboardInterrupt`` for that) rather than a real interrupt."""
+    from skorch.callbacks import EarlyStopping
+
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb is not None and tb.tb_frame.f_code is EarlyStopping.on_epoch_end.__code__
+
+
+def train_net(net: NeuralNet, dataset) -> None:
+    """``net.partial_fit(dataset)``, except that an interrupt propagates.
+
+    skorch's ``partial_fit`` catches every ``KeyboardInterrupt`` and returns
+    the net as if training had finished: Ctrl-C (or a callback raising
+    ``KeyboardInterrupt``) in the first of 100 epochs gave a "fitted" model
+    of one epoch. Only ``EarlyStopping``'s own stop still ends training
+    quietly; any other interrupt is re-raised after skorch's handler.
+    """
+    interrupts = []
+    loop = net.fit_loop
+
+    def fit_loop(*args, **kwargs):
+        try:
+            return loop(*args, **kwargs)
+        except KeyboardInterrupt as exc:
+            if not _stopped_early(exc):
+                interrupts.append(exc)
+            raise
+
+    net.fit_loop = fit_loop
+    try:
+        net.partial_fit(dataset, None)
+    finally:
+        del net.fit_loop
+    if interrupts:
+        raise interrupts[0]
+
+
+def forget_fit(estimator) -> None:
+    """Remove the fitted attributes (``name_``) of ``estimator``, so that
+    ``check_is_fitted`` says it is not fitted."""
+    fitted = [k for k in vars(estimator) if k.endswith("_") and not k.startswith("_")]
+    for name in fitted:
+        delattr(estimator, name)
+
+
 def _plain_net_state(net: NeuralNet) -> dict:
     """A fitted skorch net as plain data, what ``_rebuild_net`` needs.
 
@@ -483,7 +531,11 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
             # net_params can reach the data loaders, criterion and module,
             # which only fail once training starts.
             with self._blame_net_params(RuntimeError), self._blame_training():
-                net.partial_fit(dataset, None)
+                try:
+                    train_net(net, dataset)
+                except KeyboardInterrupt:
+                    forget_fit(self)  # no half-trained estimator passes as fitted
+                    raise
         self._check_trained(net)
         self.net_ = net
         self.history_ = net.history

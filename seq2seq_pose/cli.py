@@ -46,6 +46,7 @@ def _build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="seq2seq-pose-demo", help="report folder")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--quiet", action="store_true", help="no progress bars")
+    demo.add_argument("--force", action="store_true", help="replace an existing output")
     variant = demo.add_mutually_exclusive_group()
     variant.add_argument(
         "--relative",
@@ -68,12 +69,16 @@ def _build_parser() -> argparse.ArgumentParser:
         help="output model file (zip, see seq2seq_pose.save_model)",
     )
     fit.add_argument("--quiet", action="store_true", help="no progress bars")
+    fit.add_argument("--force", action="store_true", help="replace an existing output")
 
     predict = sub.add_parser("predict", help="predict poses of a recording")
     predict.add_argument("--model", required=True)
     predict.add_argument("--bag", required=True)
     predict.add_argument("--out", required=True, help="poses file")
     predict.add_argument("--format", choices=("csv", "tum"), default="csv")
+    predict.add_argument(
+        "--force", action="store_true", help="replace an existing output"
+    )
 
     evaluate = sub.add_parser("evaluate", help="score poses against ground truth")
     evaluate.add_argument("--poses", required=True, help="poses (csv or tum)")
@@ -96,10 +101,27 @@ def _writable_folder(path) -> Path:
     return folder
 
 
+def _output(path, force: bool) -> Path:
+    """An output file checked before any work: not a folder, not an existing
+    file unless ``--force``, in a writable folder."""
+    from ._atomic import check_target
+
+    path = Path(path)
+    try:
+        check_target(path, overwrite=force)
+    except FileExistsError:
+        raise CommandError(f"{path} exists already; --force replaces it") from None
+    except IsADirectoryError:
+        raise CommandError(f"{path} is a directory, not a file") from None
+    _writable_folder(path.parent)
+    return path
+
+
 def _demo(args) -> int:
     from .experiment import format_table, run_experiment, write_report
 
     out = _writable_folder(args.out)
+    _output(out / "report.md", args.force)
     result = run_experiment(
         args.dataset,
         fast=args.fast,
@@ -112,7 +134,7 @@ def _demo(args) -> int:
     print(
         "timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items())
     )
-    print(f"report: {write_report(result, out)}")
+    print(f"report: {write_report(result, out, overwrite=args.force)}")
     return 0
 
 
@@ -184,8 +206,7 @@ def _fit(args) -> int:
     from .persistence import save_model
 
     config = load_config(args.config) if args.config else parse_config({})
-    model_path = Path(args.model)
-    _writable_folder(model_path.parent)
+    model_path = _output(args.model, args.force)
     recording = _read(args.bag, config["topics"])
     model = _model_from_config(config)
     if not args.quiet:
@@ -195,6 +216,7 @@ def _fit(args) -> int:
         model,
         model_path,
         metadata={"format": MODEL_FORMAT, "topics": config["topics"]},
+        overwrite=args.force,
     )
     print(f"model: {model_path}")
     return 0
@@ -216,16 +238,17 @@ def _load_bundle(path) -> dict:
 
 
 def _predict(args) -> int:
+    from ._atomic import atomic_write
     from .io import write_tum
 
+    out = _output(args.out, args.force)
     bundle = _load_bundle(args.model)
-    out = Path(args.out)
-    _writable_folder(out.parent)
     poses = bundle["model"].predict(_read(args.bag, bundle.get("topics")))
     if args.format == "tum":
-        write_tum(out, poses["stamp"], poses[["x", "y", "yaw"]])
+        write_tum(out, poses["stamp"], poses[["x", "y", "yaw"]], overwrite=args.force)
     else:
-        poses.to_csv(out, index=False)
+        with atomic_write(out, "w", overwrite=args.force, newline="") as fh:
+            poses.to_csv(fh, index=False)
     print(f"poses: {out} ({len(poses)} rows)")
     return 0
 
@@ -296,8 +319,9 @@ def main(argv=None) -> int:
             raise
         print(f"seq2seq-pose: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:  # pragma: no cover
-        print("seq2seq-pose: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:
+        # Ctrl-C: no output was written (writers are atomic), exit 128 + SIGINT
+        print("seq2seq-pose: interrupted; nothing written", file=sys.stderr)
         return 130
 
 

@@ -391,17 +391,51 @@ def format_table(table: pd.DataFrame, digits: int = 3) -> str:
     return "\n".join([header, rule, *body])
 
 
-def write_report(result: ExperimentResult, out) -> Path:
+REPORT_FILES = (
+    "report.md",
+    "yaw.png",
+    "x.png",
+    "y.png",
+    "error.png",
+    "trajectory.png",
+)
+
+
+def check_report_folder(out, *, overwrite: bool = False) -> Path:
+    """``out`` as a Path once :func:`write_report` may write there:
+    ``FileExistsError`` if it holds a report and ``overwrite`` is False."""
+    from ._atomic import check_target
+
+    out = Path(out)
+    for name in REPORT_FILES:
+        check_target(out / name, overwrite=overwrite, owner="write_report")
+    return out
+
+
+def write_report(result: ExperimentResult, out, *, overwrite: bool = False) -> Path:
     """Write ``report.md`` and its figures into the folder ``out``.
+
+    Each file is written atomically (a failure leaves the old file, or
+    nothing), ``report.md`` last.
+
+    Parameters
+    ----------
+    result : ExperimentResult
+    out : str or path-like
+        The folder (created if missing).
+    overwrite : bool, default=False
+        Replace the files of an earlier report; without it, a folder that
+        holds one raises ``FileExistsError`` before anything is written.
 
     Returns
     -------
     path : pathlib.Path
         The report file.
     """
+    from ._atomic import atomic_write, write_text
     from .plotting import plot_axis, plot_error, plot_trajectory
 
-    out = Path(out)
+    out = check_report_folder(out, overwrite=overwrite)
     out.mkdir(parents=True, exist_ok=True)
     lines = [
         f"# seq2seq_pose demo: {result.dataset}",
@@ -448,10 +482,16 @@ def write_report(result: ExperimentResult, out) -> Path:
         }
         import matplotlib.pyplot as plt
 
-        for name, fig in figures.items():
-            fig.savefig(out / name, dpi=110)
-            plt.close(fig)
-            lines += [f"![{name[:-4]}]({name})", ""]
+        try:
+            for name, fig in figures.items():
+                with atomic_write(
+                    out / name, "wb", overwrite=overwrite, owner="write_report"
+                ) as fh:
+                    fig.savefig(fh, format="png", dpi=110)
+                lines += [f"![{name[:-4]}]({name})", ""]
+        finally:
+            for fig in figures.values():
+                plt.close(fig)
     path = out / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
+    write_text(path, "\n".join(lines), overwrite=overwrite, owner="write_report")
     return path

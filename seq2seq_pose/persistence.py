@@ -35,8 +35,11 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import stat
 import warnings
 import zipfile
+import zlib
 from pathlib import Path
 
 from ._version import __version__
@@ -46,6 +49,17 @@ FORMAT = "seq2seq_pose.model"
 FORMAT_VERSION = 1
 METADATA = "metadata.json"
 PAYLOAD = "model.skops"
+
+# What a member of a model file (or of its skops payload) may inflate to,
+# checked on the declared sizes before anything is decompressed: a zip bomb
+# of a few MB inflating to GiBs is refused instead of exhausting memory.
+# zipfile never inflates a member beyond its declared size. A real model's
+# members compress at most ~10:1 (JSON schema) and ~1.1:1 (float weights).
+MAX_MEMBER_BYTES = 1 << 30  # 1 GiB
+MAX_METADATA_BYTES = 16 << 20  # 16 MiB
+MAX_RATIO = 200  # inflated / compressed, for members above RATIO_FLOOR
+RATIO_FLOOR = 1 << 20
+MAX_MEMBERS = 100_000
 
 # The classes besides skops' defaults (scikit-learn, numpy, scipy, builtins)
 # that a model file may construct: this library's own code. Listed one by one
@@ -108,8 +122,13 @@ def _class_paths(schema: dict) -> list[str]:
     return sorted(found)
 
 
-def save_model(model, path, *, metadata: dict | None = None) -> None:
+def save_model(
+    model, path, *, metadata: dict | None = None, overwrite: bool = False
+) -> None:
     """Write a fitted estimator to ``path`` in the safe format.
+
+    The file is written beside ``path`` and renamed into place once complete:
+    a failure part-way (a full disk, Ctrl-C) leaves the old file, or nothing.
 
     Parameters
     ----------
@@ -121,8 +140,15 @@ def save_model(model, path, *, metadata: dict | None = None) -> None:
     metadata : dict or None, default=None
         JSON-serializable data stored beside the model; read it back with
         :func:`~seq2seq_pose.persistence.read_metadata` (``["user"]``).
+    overwrite : bool, default=False
+        Replace an existing file; without it, an existing ``path`` raises
+        ``FileExistsError`` (before anything is serialized).
     """
     import skops.io
+
+    from ._atomic import atomic_write, check_target
+
+    check_target(path, overwrite=overwrite, owner="save_model")
 
     from ._net import PLAIN_STATE
 
@@ -145,26 +171,139 @@ def save_model(model, path, *, metadata: dict | None = None) -> None:
         text = json.dumps(info, indent=2)
     except TypeError as exc:
         raise TypeError(f"save_model: metadata must be JSON-serializable: {exc}")
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr(METADATA, text)
-        archive.writestr(PAYLOAD, payload)
+    with atomic_write(path, "wb", overwrite=overwrite, owner="save_model") as fh:
+        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr(METADATA, text)
+            archive.writestr(PAYLOAD, payload)
+
+
+def _mib(n: int) -> str:
+    return f"{n / (1 << 20):.1f} MiB"
+
+
+def _check_members(path, infos, where: str = "") -> None:
+    """Refuse a zip whose members would inflate beyond the caps."""
+    inside = f" (inside {where})" if where else ""
+    if len(infos) > MAX_MEMBERS:
+        raise ReaderError(
+            f"{path}: {len(infos)} entries{inside}, more than a model file "
+            f"holds ({MAX_MEMBERS}); refused"
+        )
+    for info in infos:
+        limit = MAX_METADATA_BYTES if info.filename == METADATA else MAX_MEMBER_BYTES
+        if info.file_size > limit:
+            raise ReaderError(
+                f"{path}: entry {info.filename!r}{inside} would inflate to "
+                f"{_mib(info.file_size)}, more than the {_mib(limit)} a model "
+                "file may hold; refused (a zip bomb or not a model file)"
+            )
+        ratio = info.file_size / max(info.compress_size, 1)
+        if info.file_size > RATIO_FLOOR and ratio > MAX_RATIO:
+            raise ReaderError(
+                f"{path}: entry {info.filename!r}{inside} would inflate "
+                f"{ratio:.0f} times ({_mib(info.compress_size)} to "
+                f"{_mib(info.file_size)}), more than the {MAX_RATIO} times of "
+                "any real model; refused (a zip bomb?)"
+            )
+
+
+def _check_info(path, info: dict) -> None:
+    """Refuse ``metadata.json`` fields of the wrong type or version."""
+    version = info.get("format_version")
+    if type(version) is not int:
+        raise ReaderError(
+            f"{path}: metadata.json: format_version must be an integer, got "
+            f"{str(version)[:80]!r}"
+        )
+    if version != FORMAT_VERSION:
+        raise ReaderError(
+            f"{path}: model file format_version {version}, this seq2seq_pose "
+            f"{__version__} reads format_version {FORMAT_VERSION} only (written "
+            "by a newer seq2seq_pose, or damaged)"
+        )
+    expected = {
+        "versions": (dict, "a table of package versions"),
+        "user": (dict, "a table (the metadata given to save_model)"),
+        "class": (str, "a class path"),
+        "classes": (list, "a list of class paths"),
+    }
+    for key, (kind, what) in expected.items():
+        if key not in info:
+            raise ReaderError(f"{path}: metadata.json has no {key!r} ({what})")
+        if not isinstance(info[key], kind):
+            raise ReaderError(
+                f"{path}: metadata.json: {key!r} must be {what}, got "
+                f"{str(info[key])[:80]!r}"
+            )
+    bad = [v for v in info["versions"].values() if not isinstance(v, str)]
+    bad += [c for c in info["classes"] if not isinstance(c, str)]
+    if bad:
+        raise ReaderError(
+            f"{path}: metadata.json: versions and classes must be text, got "
+            f"{str(bad[0])[:80]!r}"
+        )
+
+
+def _check_file(path: Path, what: str = "model file") -> None:
+    """A ReaderError unless ``path`` is an existing regular file."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise ReaderError(f"no such {what}: {path}") from None
+    except OSError as exc:  # a symlink loop, no permission, ...
+        raise ReaderError(f"cannot open {what} {path}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode):
+        kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+        raise ReaderError(f"{path} is {kind} (a FIFO, device ...), not a {what}")
 
 
 def _open(path) -> tuple[dict, bytes] | None:
-    """``(metadata, payload)`` of a safe model file; None if it is not one."""
-    if not zipfile.is_zipfile(path):
-        return None
-    with zipfile.ZipFile(path) as archive:
-        names = set(archive.namelist())
-        if not {METADATA, PAYLOAD} <= names:
+    """``(metadata, payload)`` of a safe model file; None if it is not one.
+
+    A file that is one but is damaged, truncated, oversized or has wrong
+    metadata raises a :class:`ReaderError` naming the file and the fault.
+    """
+    _check_file(Path(path))
+    try:
+        if not zipfile.is_zipfile(path):
             return None
-        try:
-            info = json.loads(archive.read(METADATA))
-        except ValueError:
-            return None
-        if not isinstance(info, dict) or info.get("format") != FORMAT:
-            return None
-        return info, archive.read(PAYLOAD)
+        with zipfile.ZipFile(path) as archive:
+            infos = archive.infolist()
+            if not {METADATA, PAYLOAD} <= {i.filename for i in infos}:
+                return None
+            _check_members(path, infos)
+            raw = archive.read(METADATA)
+            try:
+                info = json.loads(raw)
+            except RecursionError:
+                raise ReaderError(
+                    f"{path}: metadata.json is nested too deeply to be metadata"
+                ) from None
+            except ValueError:
+                return None
+            if not isinstance(info, dict) or info.get("format") != FORMAT:
+                return None
+            _check_info(path, info)
+            payload = archive.read(PAYLOAD)
+        with zipfile.ZipFile(io.BytesIO(payload)) as inner:
+            _check_members(path, inner.infolist(), where=PAYLOAD)
+    except ReaderError:
+        raise
+    except (
+        zipfile.BadZipFile,
+        zlib.error,
+        EOFError,
+        OSError,
+        ValueError,
+        NotImplementedError,  # an unknown compression method
+        RuntimeError,  # an encrypted entry
+        OverflowError,
+    ) as exc:
+        raise ReaderError(
+            f"{path}: damaged or truncated model file ({type(exc).__name__}: "
+            f"{str(exc)[:200]})"
+        ) from None
+    return info, payload
 
 
 def read_metadata(path) -> dict:
@@ -202,8 +341,10 @@ def load_model(path, *, trusted: bool = False):
     Raises
     ------
     ReaderError
-        The file is missing, not a model file, or names a class that is not
-        trusted.
+        The file is missing, not a model file, damaged or truncated, would
+        inflate beyond ``MAX_MEMBER_BYTES`` (or ``MAX_RATIO`` times its
+        compressed size), has malformed metadata or another
+        ``format_version``, or names a class that is not trusted.
 
     Warns
     -----
@@ -216,8 +357,6 @@ def load_model(path, *, trusted: bool = False):
     import skops.io
 
     path = Path(path)
-    if not path.is_file():
-        raise ReaderError(f"no such model file: {path}")
     opened = _open(path)
     if opened is None:
         if not trusted:
@@ -231,7 +370,7 @@ def load_model(path, *, trusted: bool = False):
 
         return joblib.load(path)
     info, payload = opened
-    saved = info.get("versions", {}).get("seq2seq_pose")
+    saved = info["versions"].get("seq2seq_pose")
     if saved != __version__:
         warnings.warn(
             f"{path} was saved by seq2seq_pose {saved}, this is seq2seq_pose "

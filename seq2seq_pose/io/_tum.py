@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .._angles import quat_to_yaw, yaw_to_quat
+from .._atomic import atomic_write, check_target
 from .._validation import check_topic_frame
 from ..exceptions import ReaderError
 
@@ -38,13 +39,16 @@ def _poses_array(poses, degrees: bool) -> np.ndarray:
     return arr
 
 
-def write_tum(path, stamps, poses, *, degrees: bool = False) -> None:
+def write_tum(
+    path, stamps, poses, *, degrees: bool = False, overwrite: bool = False
+) -> None:
     """Write planar poses as a TUM trajectory file.
 
     Parameters
     ----------
     path : str or os.PathLike
-        File to write (overwritten).
+        File to write, atomically: a failure part-way leaves the old file,
+        or nothing.
     stamps : array-like of shape (n,)
         Stamps in seconds, written with 9 decimals.
     poses : array-like of shape (n, 3) or DataFrame with x, y, yaw
@@ -52,11 +56,15 @@ def write_tum(path, stamps, poses, *, degrees: bool = False) -> None:
         with 9 decimals.
     degrees : bool, default=False
         Yaw given in degrees.
+    overwrite : bool, default=False
+        Replace an existing file.
 
     Raises
     ------
     ValueError
         Shapes that do not match, or non-finite values.
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
 
     Examples
     --------
@@ -67,6 +75,7 @@ def write_tum(path, stamps, poses, *, degrees: bool = False) -> None:
     ['0.100000000', '0.100000000', '0.000000000', '0.000000000', '0.000000000',
      '0.000000000', '0.707106781', '0.707106781']
     """
+    check_target(path, overwrite=overwrite, owner="write_tum")
     t = np.asarray(stamps, dtype=np.float64)
     arr = _poses_array(poses, degrees)
     if t.shape != (len(arr),):
@@ -77,7 +86,8 @@ def write_tum(path, stamps, poses, *, degrees: bool = False) -> None:
         raise ValueError("write_tum: stamps and poses must be finite")
     qx, qy, qz, qw = yaw_to_quat(arr[:, 2])
     table = np.column_stack([t, arr[:, 0], arr[:, 1], np.zeros(len(t)), qx, qy, qz, qw])
-    np.savetxt(os.fspath(path), table, fmt="%.9f", delimiter=" ", header=HEADER[2:])
+    with atomic_write(path, "w", overwrite=overwrite, owner="write_tum") as fh:
+        np.savetxt(fh, table, fmt="%.9f", delimiter=" ", header=HEADER[2:])
 
 
 def read_tum(path) -> pd.DataFrame:

@@ -1,0 +1,334 @@
+"""Issue 16: atomic writes, overwrite protection, interrupts, hostile model
+files and readers that fail clearly instead of returning wrong data."""
+
+import errno
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+from sklearn.exceptions import NotFittedError
+from sklearn.utils.validation import check_is_fitted
+from skorch.callbacks import Callback, EarlyStopping
+
+from seq2seq_pose import (
+    LSTMOrientationRegressor,
+    SelectColumns,
+    Seq2SeqPositionTranslator,
+    _atomic,
+    load_model,
+    save_model,
+)
+from seq2seq_pose.io import read_tum, write_tum
+
+pytestmark = pytest.mark.filterwarnings("ignore::seq2seq_pose.DataWarning")
+
+
+# --------------------------------------------------------------------------
+# Atomic writes
+# --------------------------------------------------------------------------
+class FaultyFile:
+    """A file object that fails at its ``fail_at``-th write (after writing
+    half of that chunk, as a full disk does)."""
+
+    def __init__(self, fh, counter, fail_at, exc):
+        self._fh, self._counter, self._fail_at, self._exc = fh, counter, fail_at, exc
+
+    def write(self, data):
+        self._counter[0] += 1
+        if self._counter[0] == self._fail_at:
+            self._fh.write(data[: len(data) // 2])
+            raise self._exc
+        return self._fh.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._fh, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._fh.close()
+
+
+def inject(monkeypatch, fail_at, exc=None):
+    """Make every atomic write fail at its ``fail_at``-th write call; returns
+    the counter of write calls (``fail_at=0``: never fail, only count)."""
+    counter = [0]
+    real = open
+
+    def faulty_open(*args, **kwargs):
+        return FaultyFile(real(*args, **kwargs), counter, fail_at, exc)
+
+    monkeypatch.setattr(_atomic, "open", faulty_open, raising=False)
+    return counter
+
+
+@pytest.fixture(scope="module")
+def nets():
+    """Two small fitted estimators with different weights (old, new)."""
+    rng = np.random.default_rng(0)
+    X, y = rng.normal(size=(60, 3)), rng.normal(size=60) * 10
+    make = lambda seed: LSTMOrientationRegressor(  # noqa: E731
+        window=5, hidden_sizes=(4,), max_epochs=1, random_state=seed
+    ).fit(X, y)
+    return make(0), make(1), X
+
+
+def leftovers(folder, keep):
+    return sorted(p.name for p in folder.iterdir() if p.name not in keep)
+
+
+@pytest.mark.parametrize(
+    "exc", [OSError(errno.ENOSPC, "No space left on device"), KeyboardInterrupt()]
+)
+def test_save_model_killed_at_every_write_keeps_old_or_new(nets, tmp_path, exc):
+    old, new, X = nets
+    path = tmp_path / "m.s2sp"
+    save_model(old, path)
+    old_bytes = path.read_bytes()
+    with pytest.MonkeyPatch.context() as mp:
+        calls = inject(mp, 0)
+        save_model(new, tmp_path / "count.s2sp")
+    n_writes = calls[0]
+    (tmp_path / "count.s2sp").unlink()
+    assert n_writes >= 3
+    for fail_at in range(1, n_writes + 1):
+        with pytest.MonkeyPatch.context() as mp:
+            inject(mp, fail_at, exc)
+            with pytest.raises(type(exc)):
+                save_model(new, path, overwrite=True)
+        assert path.read_bytes() == old_bytes, f"write {fail_at} of {n_writes}"
+        assert leftovers(tmp_path, {"m.s2sp"}) == []
+        # no old file: a failure leaves nothing
+        with pytest.MonkeyPatch.context() as mp:
+            inject(mp, fail_at, exc)
+            with pytest.raises(type(exc)):
+                save_model(new, tmp_path / "fresh.s2sp")
+        assert leftovers(tmp_path, {"m.s2sp"}) == []
+    save_model(new, path, overwrite=True)
+    np.testing.assert_array_equal(load_model(path).predict(X), new.predict(X))
+
+
+def test_save_model_refuses_to_overwrite(tmp_path):
+    path = tmp_path / "m.s2sp"
+    save_model(SelectColumns(features=["a"]), path)
+    before = path.read_bytes()
+    with pytest.raises(FileExistsError, match="m.s2sp exists already.*overwrite=True"):
+        save_model(SelectColumns(features=["b"]), path)
+    assert path.read_bytes() == before
+    save_model(SelectColumns(features=["b"]), path, overwrite=True)
+    assert load_model(path).features == ["b"]
+    with pytest.raises(IsADirectoryError, match="is a directory"):
+        save_model(SelectColumns(), tmp_path, overwrite=True)
+
+
+def test_new_file_gets_ordinary_permissions(tmp_path):
+    path = tmp_path / "m.s2sp"
+    save_model(SelectColumns(), path)
+    mask = os.umask(0)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_write_tum_interrupted_keeps_the_old_file(tmp_path, monkeypatch):
+    path = tmp_path / "poses.tum"
+    stamps = np.arange(1000) * 0.1
+    poses = np.zeros((1000, 3))
+    write_tum(path, stamps[:10], poses[:10])
+    before = path.read_bytes()
+    inject(monkeypatch, 400, OSError(errno.EFBIG, "File too large"))
+    with pytest.raises(OSError, match="File too large"):
+        write_tum(path, stamps, poses, overwrite=True)
+    monkeypatch.undo()
+    assert path.read_bytes() == before and len(read_tum(path)) == 10
+    assert leftovers(tmp_path, {"poses.tum"}) == []
+    with pytest.raises(FileExistsError, match="write_tum"):
+        write_tum(path, stamps, poses)
+    write_tum(path, stamps, poses, overwrite=True)
+    assert len(read_tum(path)) == 1000
+
+
+def test_write_report_refuses_an_existing_report(tmp_path):
+    from seq2seq_pose.experiment import check_report_folder
+
+    (tmp_path / "report.md").write_text("old")
+    with pytest.raises(FileExistsError, match="report.md"):
+        check_report_folder(tmp_path)
+    assert check_report_folder(tmp_path, overwrite=True) == tmp_path
+
+
+# --------------------------------------------------------------------------
+# Interrupts in the Python API
+# --------------------------------------------------------------------------
+class InterruptAt(Callback):
+    def __init__(self, where="batch"):
+        self.where = where
+
+    def on_batch_end(self, net, **kwargs):
+        if self.where == "batch":
+            raise KeyboardInterrupt
+
+    def on_epoch_end(self, net, **kwargs):
+        if self.where == "epoch":
+            raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("where", ["batch", "epoch"])
+@pytest.mark.parametrize("kind", ["orientation", "position"])
+def test_interrupt_in_the_first_epoch_propagates(kind, where):
+    rng = np.random.default_rng(0)
+    if kind == "orientation":
+        X, y = rng.normal(size=(60, 3)), rng.normal(size=60)
+        est = LSTMOrientationRegressor(
+            window=5, hidden_sizes=(4,), max_epochs=5, callbacks=[InterruptAt(where)]
+        )
+    else:
+        X = rng.integers(4, 30, size=(60, 6))
+        y = np.column_stack([X[:, 0] / 10, X[:, 1] / 20])
+        est = Seq2SeqPositionTranslator(
+            hidden_size=4,
+            embedding_dim=2,
+            max_epochs=5,
+            callbacks=[InterruptAt(where)],
+        )
+    with pytest.raises(KeyboardInterrupt):
+        est.fit(X, y)
+    with pytest.raises(NotFittedError):
+        check_is_fitted(est)
+    assert not hasattr(est, "net_")
+
+
+def test_interrupt_also_unfits_an_estimator_fitted_before(nets):
+    _, _, X = nets
+    est = LSTMOrientationRegressor(window=5, hidden_sizes=(4,), max_epochs=1)
+    est.fit(X, X[:, 0])
+    est.set_params(callbacks=[InterruptAt()], max_epochs=3)
+    with pytest.raises(KeyboardInterrupt):
+        est.fit(X, X[:, 0])
+    with pytest.raises(NotFittedError):
+        est.predict(X)
+
+
+def test_early_stopping_still_ends_training_quietly(nets):
+    _, _, X = nets
+    est = LSTMOrientationRegressor(
+        window=5,
+        hidden_sizes=(4,),
+        max_epochs=30,
+        lr=1e-12,
+        validation_fraction=0.3,
+        callbacks=[EarlyStopping(patience=2)],
+    ).fit(X, X[:, 0])
+    assert len(est.history_) < 30
+
+
+# --------------------------------------------------------------------------
+# Command line: --force, outputs checked first, Ctrl-C
+# --------------------------------------------------------------------------
+def cli(*args, **kwargs):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.run(
+        [sys.executable, "-m", "seq2seq_pose.cli", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+        **kwargs,
+    )
+
+
+def test_fit_checks_its_output_before_reading_or_training(tmp_path):
+    missing_bag = str(tmp_path / "nope.bag")
+    result = cli("fit", "--bag", missing_bag, "--model", str(tmp_path))
+    assert result.returncode == 1
+    assert "is a directory" in result.stderr and "nope.bag" not in result.stderr
+    model = tmp_path / "old.s2sp"
+    model.write_bytes(b"old model")
+    result = cli("fit", "--bag", missing_bag, "--model", str(model))
+    assert result.returncode == 1 and "--force" in result.stderr
+    assert model.read_bytes() == b"old model"
+    result = cli("fit", "--bag", missing_bag, "--model", str(model), "--force")
+    assert result.returncode == 1 and "nope.bag" in result.stderr
+
+
+def test_predict_and_demo_refuse_existing_outputs(tmp_path):
+    out = tmp_path / "poses.csv"
+    out.write_text("keep")
+    result = cli(
+        "predict", "--model", str(tmp_path / "m"), "--bag", "b", "--out", str(out)
+    )
+    assert result.returncode == 1 and "exists already; --force" in result.stderr
+    assert out.read_text() == "keep"
+    (tmp_path / "report.md").write_text("keep")
+    result = cli("demo", "--fast", "--out", str(tmp_path))
+    assert result.returncode == 1 and "report.md exists already" in result.stderr
+
+
+TINY_SLOW = """
+[sync]
+reference = "scan2"
+[ground_truth]
+source = "ground_truth"
+[orientation]
+"model__estimator__max_epochs" = 100000
+[position]
+"model__estimator__max_epochs" = 1
+"""
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_sigint_during_fit_exits_130_and_writes_nothing(tmp_path, existing):
+    from seq2seq_pose.datasets import make_monarch_run
+    from seq2seq_pose.io import write_bag
+
+    bag = tmp_path / "run.bag"
+    write_bag(make_monarch_run(8.0, random_state=0), bag)
+    config = tmp_path / "c.toml"
+    config.write_text(TINY_SLOW)
+    model = tmp_path / "m.s2sp"
+    if existing:
+        model.write_bytes(b"old model")
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1")
+    args = ["fit", "--bag", str(bag), "--config", str(config), "--model", str(model)]
+    stderr_file = tmp_path / "stderr.txt"
+    with open(stderr_file, "w") as err:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "seq2seq_pose.cli", *args, "--force"],
+            stdout=subprocess.PIPE,
+            stderr=err,
+            text=True,
+            env=env,
+        )
+    # wait until training runs (skorch prints its epoch table on stdout)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 300
+    while not any("epoch" in line for line in lines) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert any("epoch" in line for line in lines), lines
+    start = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    elapsed = time.monotonic() - start
+    reader.join(timeout=10)
+    stderr = stderr_file.read_text()
+    stderr_file.unlink()
+    print(f"fit exited {elapsed:.2f} s after SIGINT")
+    assert proc.returncode == 130, stderr
+    # (after the progress bar's unfinished line)
+    assert stderr.rstrip().endswith("seq2seq-pose: interrupted; nothing written")
+    assert stderr.count("seq2seq-pose:") == 1
+    assert "Traceback" not in stderr
+    assert not any("model:" in line for line in lines)
+    assert elapsed < 10
+    if existing:
+        assert model.read_bytes() == b"old model"
+    else:
+        assert not model.exists()
+    assert leftovers(tmp_path, {"run.bag", "c.toml", "m.s2sp"}) == []
