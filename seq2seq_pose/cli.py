@@ -232,9 +232,18 @@ def _load_bundle(path) -> dict:
         raise CommandError(f"no such model file: {path}")
     model = load_model(path)  # refuses pickles and untrusted classes
     user = read_metadata(path)["user"]
+    topics = user.get("topics")
+    if topics is not None and not (
+        isinstance(topics, dict)
+        and all(isinstance(v, str) for v in [*topics, *topics.values()])
+    ):
+        raise ReaderError(
+            f"{path}: metadata.json: user.topics must map topic names to topic "
+            f"names (text), got {str(topics)[:80]!r}"
+        )
     if user.get("format") != MODEL_FORMAT or not isinstance(model, PoseModel):
         raise CommandError(f"{path} is not a seq2seq-pose model file")
-    return {"model": model, "topics": user.get("topics")}
+    return {"model": model, "topics": topics}
 
 
 def _predict(args) -> int:

@@ -2,12 +2,15 @@
 files and readers that fail clearly instead of returning wrong data."""
 
 import errno
+import io
+import json
 import os
 import signal
 import subprocess
 import sys
 import threading
 import time
+import zipfile
 
 import numpy as np
 import pytest
@@ -19,7 +22,6 @@ from seq2seq_pose import (
     LSTMOrientationRegressor,
     SelectColumns,
     Seq2SeqPositionTranslator,
-    _atomic,
     load_model,
     save_model,
 )
@@ -58,6 +60,8 @@ class FaultyFile:
 def inject(monkeypatch, fail_at, exc=None):
     """Make every atomic write fail at its ``fail_at``-th write call; returns
     the counter of write calls (``fail_at=0``: never fail, only count)."""
+    from seq2seq_pose import _atomic
+
     counter = [0]
     real = open
 
@@ -332,3 +336,218 @@ def test_sigint_during_fit_exits_130_and_writes_nothing(tmp_path, existing):
     else:
         assert not model.exists()
     assert leftovers(tmp_path, {"run.bag", "c.toml", "m.s2sp"}) == []
+
+
+def test_ctrl_c_in_demo_and_predict_writes_nothing(tmp_path, monkeypatch, capsys):
+    from seq2seq_pose import cli, experiment
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(experiment, "run_experiment", interrupted)
+    (tmp_path / "report.md").write_text("old report")
+    assert cli.main(["demo", "--fast", "--force", "--out", str(tmp_path)]) == 130
+    assert (tmp_path / "report.md").read_text() == "old report"
+
+    class Model:
+        predict = staticmethod(interrupted)
+
+    monkeypatch.setattr(cli, "_load_bundle", lambda path: {"model": Model()})
+    monkeypatch.setattr(cli, "_read", lambda path, topics=None: {})
+    out = tmp_path / "poses.csv"
+    args = ["predict", "--model", "m", "--bag", "b", "--out", str(out)]
+    assert cli.main(args) == 130
+    assert not out.exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["seq2seq-pose: interrupted; nothing written"] * 2
+
+
+# --------------------------------------------------------------------------
+# Hostile model files
+# --------------------------------------------------------------------------
+@pytest.fixture
+def model_file(tmp_path):
+    path = tmp_path / "m.s2sp"
+    save_model(SelectColumns(features=["odom.x"]), path, metadata={"run": 1})
+    return path
+
+
+def rewrite(path, out, members=None, metadata=None, compress=zipfile.ZIP_DEFLATED):
+    """Copy the model file with members replaced (bytes) or metadata edited."""
+    with zipfile.ZipFile(path) as archive:
+        content = {name: archive.read(name) for name in archive.namelist()}
+    if metadata is not None:
+        info = json.loads(content["metadata.json"])
+        metadata(info)
+        content["metadata.json"] = json.dumps(info).encode()
+    content.update(members or {})
+    with zipfile.ZipFile(out, "w", compression=compress) as archive:
+        for name, data in content.items():
+            archive.writestr(name, data)
+    return out
+
+
+def zipped(members):
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    return buffer.getvalue()
+
+
+def refused(path, *words):
+    from seq2seq_pose import ReaderError
+    from seq2seq_pose.persistence import read_metadata
+
+    start = time.monotonic()
+    with pytest.raises(ReaderError) as info:
+        load_model(path)
+    assert time.monotonic() - start < 5
+    message = str(info.value)
+    assert str(path) in message
+    for word in words:
+        assert word in message, message
+    if "format_version" in words or "metadata.json" in words:
+        with pytest.raises(ReaderError, match=words[0]):
+            read_metadata(path)
+    return message
+
+
+def test_payload_bomb_is_refused_before_inflating(model_file, tmp_path):
+    bomb = rewrite(model_file, tmp_path / "b.s2sp", {"model.skops": bytes(64 << 20)})
+    assert bomb.stat().st_size < 1 << 20
+    refused(bomb, "'model.skops'", "inflate", "times")
+
+
+def test_metadata_bomb_is_refused(model_file, tmp_path):
+    text = b'{"format": "seq2seq_pose.model", "pad": "' + b" " * (32 << 20) + b'"}'
+    bomb = rewrite(model_file, tmp_path / "b.s2sp", {"metadata.json": text})
+    refused(bomb, "'metadata.json'", "inflate to 32.0 MiB")
+
+
+def test_bomb_inside_the_skops_payload_is_refused(model_file, tmp_path):
+    inner = zipped({"schema.json": b"{}", "a.npy": bytes(64 << 20)})
+    bomb = rewrite(model_file, tmp_path / "b.s2sp", {"model.skops": inner})
+    refused(bomb, "'a.npy'", "inside model.skops")
+
+
+def test_member_size_cap(model_file, tmp_path, monkeypatch):
+    from seq2seq_pose import persistence
+
+    monkeypatch.setattr(persistence, "MAX_MEMBER_BYTES", 1000)
+    refused(model_file, "'model.skops'", "more than the 0.0 MiB")
+
+
+@pytest.fixture(scope="module")
+def net_file(nets, tmp_path_factory):
+    path = tmp_path_factory.mktemp("net") / "net.s2sp"
+    save_model(nets[0], path)
+    return path
+
+
+def test_flipped_byte_is_one_reader_error(nets, net_file, tmp_path):
+    from seq2seq_pose import ReaderError
+
+    original = net_file.read_bytes()
+    outcomes = {"refused": 0, "same model": 0}
+    for offset in range(0, len(original), max(1, len(original) // 150)):
+        data = bytearray(original)
+        data[offset] ^= 0xFF
+        bad = tmp_path / "flipped.s2sp"
+        bad.write_bytes(bytes(data))
+        try:
+            loaded = load_model(bad)
+        except ReaderError as exc:
+            assert str(bad) in str(exc)
+            outcomes["refused"] += 1
+        else:  # the flip hit a byte that does not matter (a date, padding)
+            X = nets[2]
+            np.testing.assert_array_equal(loaded.predict(X), nets[0].predict(X))
+            outcomes["same model"] += 1
+    assert outcomes["refused"] > 100
+
+
+def test_truncated_file(net_file, tmp_path):
+    from seq2seq_pose import ReaderError
+
+    data = net_file.read_bytes()
+    directory = data.find(b"PK\x01\x02")  # the central directory, at the end
+    for keep in range(0, directory, 97):
+        cut = tmp_path / "cut.s2sp"
+        cut.write_bytes(data[:keep])  # a file cut short
+        with pytest.raises(ReaderError, match="cut.s2sp"):
+            load_model(cut)
+        # a write that lost its middle: the directory points past the data
+        cut.write_bytes(data[:keep] + data[directory:])
+        with pytest.raises(ReaderError, match="cut.s2sp.*damaged or truncated"):
+            load_model(cut)
+
+
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda m: m.update(versions="garbage"), ["'versions' must be"]),
+        (lambda m: m.pop("user"), ["no 'user'"]),
+        (lambda m: m.update(user=[1]), ["'user' must be"]),
+        (lambda m: m.update(format_version=99), ["format_version 99", "reads"]),
+        (lambda m: m.update(format_version="1"), ["format_version must be"]),
+        (lambda m: m.update(format_version=True), ["format_version must be"]),
+        (lambda m: m.update(classes=[5]), ["must be text"]),
+        (lambda m: m["versions"].update(seq2seq_pose=[1]), ["must be text"]),
+    ],
+    ids=[
+        "versions",
+        "no-user",
+        "user-list",
+        "format-99",
+        "format-text",
+        "format-bool",
+        "classes",
+        "version-list",
+    ],
+)
+def test_malformed_metadata(model_file, tmp_path, edit, words):
+    bad = rewrite(model_file, tmp_path / "bad.s2sp", metadata=edit)
+    refused(bad, *words)
+
+
+def test_deeply_nested_json(model_file, tmp_path):
+    deep = b'{"format": "seq2seq_pose.model", "x": ' + b"[" * 200_000 + b"]" * 200_000
+    bad = rewrite(model_file, tmp_path / "deep.s2sp", {"metadata.json": deep + b"}"})
+    refused(bad, "nested too deeply")
+    with zipfile.ZipFile(model_file) as archive:
+        payload = archive.read("model.skops")
+    with zipfile.ZipFile(io.BytesIO(payload)) as inner:
+        members = {n: inner.read(n) for n in inner.namelist()}
+    members["schema.json"] = b"[" * 200_000 + b"]" * 200_000
+    bad = rewrite(model_file, tmp_path / "deep2.s2sp", {"model.skops": zipped(members)})
+    refused(bad, "RecursionError")
+
+
+def test_not_a_regular_file(tmp_path):
+    from seq2seq_pose import ReaderError
+
+    fifo = tmp_path / "fifo.s2sp"
+    os.mkfifo(fifo)
+    with pytest.raises(ReaderError, match="not a regular file"):
+        load_model(fifo)
+    with pytest.raises(ReaderError, match="not a regular file"):
+        load_model("/dev/zero")
+    loop = tmp_path / "loop.s2sp"
+    loop.symlink_to(loop)
+    with pytest.raises(ReaderError, match="symbolic links"):
+        load_model(loop)
+    with pytest.raises(ReaderError, match="is a directory"):
+        load_model(tmp_path)
+
+
+def test_cli_refuses_bad_topics_in_a_model(tmp_path, capsys):
+    from seq2seq_pose import cli
+
+    path = tmp_path / "m.s2sp"
+    meta = {"format": cli.MODEL_FORMAT, "topics": {"scan": 5}}
+    save_model(SelectColumns(), path, metadata=meta)
+    args = ["predict", "--model", str(path), "--bag", "b", "--out", str(tmp_path / "p")]
+    assert cli.main(args) == 1
+    err = capsys.readouterr().err
+    assert "topics" in err and "scan" in err and "Traceback" not in err
