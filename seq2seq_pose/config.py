@@ -188,7 +188,14 @@ def load_config(path) -> dict:
         The file is missing, unreadable, not UTF-8 text, not valid TOML, or
         not a valid config; the message names the file.
     """
+    from .io._files import file_problem
+
     path = Path(path)
+    problem = file_problem(path)
+    if problem == "no such file":
+        raise ConfigError(f"config: no such file: {path}") from None
+    if problem is not None:  # a FIFO, a device, a symlink loop
+        raise ConfigError(f"config: cannot read {path}: {problem}")
     try:
         with path.open("rb") as fh:
             raw = tomllib.load(fh)
@@ -201,6 +208,14 @@ def load_config(path) -> dict:
         ) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config: {path} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(
+            f"config: {path}: arrays or tables nested too deeply for a config"
+        ) from None
+    except ValueError as exc:  # an integer beyond Python's 4300-digit limit
+        raise ConfigError(
+            f"config: {path} is not a valid config: {str(exc).split(';')[0]}"
+        ) from None
     except OSError as exc:
         raise ConfigError(f"config: cannot read {path}: {exc.strerror}") from None
     try:

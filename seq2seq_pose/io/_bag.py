@@ -30,6 +30,7 @@ from .._validation import (
     range_field,
 )
 from ..exceptions import DataWarning, ReaderError, RecordingError
+from ._files import file_problem
 from ._frames import (
     encoder_frame,
     frame_layout,
@@ -439,8 +440,9 @@ def read_bag(path, topics=None, rename=None, *, ticks_per_rev=TICKS_PER_REV):
     from rosbags.highlevel import AnyReader
 
     path = Path(os.fspath(path))
-    if not path.exists():
-        raise reader_error(path, "no such file or folder")
+    problem = file_problem(path, folder_ok=True)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise reader_error(path, problem)
     try:
         with (
             _bag_location(path) as location,

@@ -21,13 +21,15 @@ import gzip
 import io
 import math
 import os
+import warnings
 import zlib
 from pathlib import Path
 
 import numpy as np
 
 from .._validation import check_recording
-from ..exceptions import ReaderError, RecordingError
+from ..exceptions import DataWarning, ReaderError, RecordingError
+from ._files import file_problem, parse_float, parse_int
 from ._frames import laser_frame, planar_odom_frame, pose_frame, reader_error
 
 _GZIP_MAGIC = b"\x1f\x8b"
@@ -44,6 +46,7 @@ class _Laser:
         self.odom: list[list[float]] = []  # raw odometry x, y, theta
         self.n_beams: int | None = None
         self.geometry: dict | None = None
+        self.changed: list[int] = []  # lines whose geometry differs from the first
 
     def beams(self, n: int, lineno: int) -> None:
         if n == 0:  # a laser frame needs beams; a scan of none says nothing
@@ -62,7 +65,7 @@ class _Laser:
 
 def _floats(tokens, lineno: int, kind: str) -> list[float]:
     try:
-        return [float(t) for t in tokens]
+        return [parse_float(t) for t in tokens]
     except ValueError:
         bad = next(t for t in tokens if not _is_float(t))
         raise ReaderError(
@@ -79,7 +82,7 @@ def _stamp(value: float, lineno: int, kind: str) -> float:
 
 def _is_float(token: str) -> bool:
     try:
-        float(token)
+        parse_float(token)
     except ValueError:
         return False
     return True
@@ -94,7 +97,7 @@ def _count(tokens, lineno: int, kind: str, expected: int) -> None:
 
 def _n_readings(tokens, index: int, lineno: int, kind: str) -> int:
     try:
-        n = int(tokens[index])
+        n = parse_int(tokens[index])
     except (IndexError, ValueError):
         raise ReaderError(
             f"line {lineno}: {kind} line without a valid number of readings"
@@ -157,13 +160,23 @@ class _Log:
         v = _floats(tokens[9 : 9 + n], lineno, kind)
         tail = _floats(tokens[10 + n + m : 10 + n + m + 6], lineno, kind)
         stamp = _stamp(_floats(tokens[-3:-2], lineno, kind)[0], lineno, kind)
+        names = ("start_angle", "fov", "angular_resolution", "maximum_range")
+        for name, value in zip(names, head):
+            if not math.isfinite(value):
+                raise ReaderError(
+                    f"line {lineno}: {kind} {name} {value!r} is not finite (the "
+                    "laser geometry must be)"
+                )
+        geometry = {
+            "angle_min": head[0],
+            "angle_increment": head[2],
+            "range_min": 0.0,
+            "range_max": head[3],
+        }
         if laser.geometry is None:
-            laser.geometry = {
-                "angle_min": head[0],
-                "angle_increment": head[2],
-                "range_min": 0.0,
-                "range_max": head[3],
-            }
+            laser.geometry = geometry
+        elif geometry != laser.geometry:
+            laser.changed.append(lineno)
         laser.ranges.append(v)
         laser.poses.append(tail[3:6])
         laser.odom.append(tail[3:6])  # ROBOTLASER1 carries the robot pose only
@@ -238,8 +251,9 @@ def read_carmen(
     ((1988, 362), (1988, 10))
     """
     path = Path(os.fspath(path))
-    if not path.is_file():
-        raise reader_error(path, "no such file")
+    problem = file_problem(path)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise reader_error(path, problem)
     if path.stat().st_size == 0:
         raise reader_error(path, "the file is empty")
     log = _Log()
@@ -254,6 +268,15 @@ def read_carmen(
         raise reader_error(
             path, f"cannot read past line {lineno} ({type(exc).__name__}: {exc})"
         ) from exc
+    for laser in log.lasers.values():
+        if laser.changed:
+            warnings.warn(
+                f"{path}: the {laser.name} geometry (start angle, field of view, "
+                f"resolution, maximum range) changes in {len(laser.changed)} "
+                f"line(s), first at line {laser.changed[0]}; kept that of the first",
+                DataWarning,
+                stacklevel=2,
+            )
     try:
         return check_recording(_recording(log, laser_poses, fov, range_min, range_max))
     except RecordingError as exc:  # ReaderError included: name the file

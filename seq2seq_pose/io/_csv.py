@@ -21,7 +21,8 @@ import pandas as pd
 from .._angles import quat_to_yaw
 from .._robot import TICKS_PER_REV
 from .._validation import LASER_ATTRS, check_recording
-from ..exceptions import ReaderError
+from ..exceptions import DataWarning, ReaderError
+from ._files import file_problem
 from ._frames import (
     encoder_frame,
     laser_frame,
@@ -33,6 +34,7 @@ from ._frames import (
 )
 
 STAMP_COLUMN = "field.header.stamp"
+_STAMP_LIMIT_NS = 2**32 * 1_000_000_000
 _NAN = ["nan", "NaN", "-nan", "NAN"]
 _POSE = ("position.x", "position.y", "orientation.x", "orientation.y",
          "orientation.z", "orientation.w")  # fmt: skip
@@ -63,10 +65,20 @@ def _indexed(columns, prefix: str) -> list[str]:
 
 def _layout(columns) -> tuple[str, list[str]]:
     """The message layout of an export and the value columns it needs."""
-    columns = set(columns)
+    ordered, columns = list(columns), set(columns)
     if "field.ranges0" in columns and "field.angle_min" in columns:
         geometry = [f"field.{k}" for k in LASER_ATTRS]
-        return "laser", geometry + _indexed(columns, "field.ranges")
+        ranges = _indexed(columns, "field.ranges")
+        odd = [c for c in ordered if c.startswith("field.ranges")]
+        odd = [c for c in odd if c not in set(ranges)]
+        if odd:  # a misspelt or missing column would cut the scan short
+            raise ReaderError(
+                f"column {odd[0]!r}: expected field.ranges{len(ranges)} after "
+                f"field.ranges{len(ranges) - 1} (the ranges columns must be "
+                f"numbered field.ranges0, field.ranges1 ... without a gap; the "
+                f"{len(odd)} ranges column(s) from there on would be lost)"
+            )
+        return "laser", geometry + ranges
     if set(_ODOM_COLUMNS) <= columns:
         return "odom", list(_ODOM_COLUMNS)
     for prefix in ("field.pose.pose.", "field.pose."):
@@ -95,14 +107,24 @@ def _stamps(values: pd.Series) -> np.ndarray:
         raise ReaderError(
             f"{STAMP_COLUMN} must hold integer nanoseconds, got {values.dtype}"
         )
-    ns = values.to_numpy(np.int64)
+    raw = values.to_numpy()
+    # ROS time is uint32 seconds: beyond 2**32 s (and below 0) a stamp is
+    # garbage (2**64 - 1, an unset stamp, would wrap to -1 ns as int64)
+    bad = np.flatnonzero((raw < 0) | (raw >= _STAMP_LIMIT_NS))
+    if bad.size:
+        raise ReaderError(
+            f"data row {bad[0] + 1}, column {STAMP_COLUMN!r}: {raw[bad[0]]} ns is "
+            f"not a ROS time (0 to 2**32 s); {bad.size} row(s)"
+        )
+    ns = raw.astype(np.int64)
     return stamps_from_ns(ns // 1_000_000_000, ns % 1_000_000_000)
 
 
 def _read_one(path: Path, ticks_per_rev) -> pd.DataFrame:
     """One CSV export -> one topic frame."""
-    if not path.is_file():
-        raise ReaderError("no such file")
+    problem = file_problem(path)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise ReaderError(problem)
     if path.stat().st_size == 0:
         raise ReaderError("the file is empty")
     try:
@@ -135,7 +157,10 @@ def _read_one(path: Path, ticks_per_rev) -> pd.DataFrame:
     if table.empty:
         raise ReaderError("the export has no messages")
     stamps = _stamps(table[STAMP_COLUMN])
-    return _frame(layout, stamps, _numeric(table, fields), ticks_per_rev)
+    values = _numeric(table, fields)
+    if layout == "laser":
+        _check_geometry(path, values[:, :4])
+    return _frame(layout, stamps, values, ticks_per_rev)
 
 
 def _numeric(table: pd.DataFrame, fields: list[str]) -> np.ndarray:
@@ -154,6 +179,26 @@ def _numeric(table: pd.DataFrame, fields: list[str]) -> np.ndarray:
             column = converted
         values[:, j] = column.to_numpy(np.float64)
     return values
+
+
+def _check_geometry(path: Path, geometry: np.ndarray) -> None:
+    """NaN or inf laser geometry is an error; a change between rows a
+    warning (the first row's is kept, as read_bag does)."""
+    bad = np.argwhere(~np.isfinite(geometry))
+    if bad.size:
+        row, col = bad[0]
+        raise ReaderError(
+            f"data row {row + 1}, column 'field.{LASER_ATTRS[col]}': "
+            f"{float(geometry[row, col])}; the laser geometry must be finite"
+        )
+    changed = np.flatnonzero((geometry != geometry[0]).any(axis=1))
+    if changed.size:
+        warnings.warn(
+            f"{path}: the scan geometry changes in {changed.size} row(s) (first "
+            f"at data row {changed[0] + 1}); kept that of the first",
+            DataWarning,
+            stacklevel=4,
+        )
 
 
 def _frame(layout, stamps, values, ticks_per_rev) -> pd.DataFrame:

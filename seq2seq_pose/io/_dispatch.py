@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ._files import file_problem
 from ._frames import reader_error
 
 _BAG_SUFFIXES = (".bag", ".mcap", ".db3")
@@ -80,6 +81,7 @@ def read_recording(path, **kwargs):
     ['odom', 'scan']
     """
     path = Path(os.fspath(path))
-    if not path.exists():
-        raise reader_error(path, "no such file or folder")
+    problem = file_problem(path, folder_ok=True)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise reader_error(path, problem)
     return _reader(path)(path, **kwargs)

@@ -101,6 +101,13 @@ def laser_frame(stamps, ranges, geometry: Mapping[str, float]) -> pd.DataFrame:
     geometry : mapping
         ``angle_min, angle_increment, range_min, range_max`` (floats).
     """
+    bad = {k: geometry[k] for k in LASER_ATTRS if not np.isfinite(geometry[k])}
+    if bad:  # NaN geometry would make every beam angle NaN downstream
+        name, value = next(iter(bad.items()))
+        raise ReaderError(
+            f"laser geometry {name} = {float(value)} is not finite "
+            f"({len(bad)} of {', '.join(LASER_ATTRS)})"
+        )
     ranges = np.asarray(ranges)
     n_beams = ranges.shape[1] if ranges.ndim == 2 else 0
     frame = _frame(stamps, ranges, [range_field(i) for i in range(n_beams)])

@@ -17,10 +17,19 @@ import pandas as pd
 
 from .._angles import wrap_angle
 from ..exceptions import RecordingError
+from ._files import file_problem, parse_float
 from ._frames import reader_error
 
 RELATION_FIELDS = ("t1", "t2", "x", "y", "yaw")
 _N_FIELDS = 8  # t1 t2 x y z roll pitch yaw
+
+
+def _is_number(token: str) -> bool:
+    try:
+        parse_float(token)
+    except ValueError:
+        return False
+    return True
 
 
 def read_relations(path) -> pd.DataFrame:
@@ -52,8 +61,9 @@ def read_relations(path) -> pd.DataFrame:
     ((2984, 5), ['t1', 't2', 'x', 'y', 'yaw'])
     """
     path = Path(os.fspath(path))
-    if not path.is_file():
-        raise reader_error(path, "no such file")
+    problem = file_problem(path)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise reader_error(path, problem)
     rows = []
     with path.open("r", encoding="latin-1") as text:
         for lineno, line in enumerate(text, start=1):
@@ -67,9 +77,14 @@ def read_relations(path) -> pd.DataFrame:
                     "(t1 t2 x y z roll pitch yaw)",
                 )
             try:
-                values = [float(t) for t in tokens]
+                values = [parse_float(t) for t in tokens]
             except ValueError:
-                raise reader_error(path, f"line {lineno}: not 8 numbers") from None
+                bad = next(i for i, t in enumerate(tokens) if not _is_number(t))
+                raise reader_error(
+                    path,
+                    f"line {lineno}: not 8 numbers (t1 t2 x y z roll pitch yaw): "
+                    f"field {bad + 1}, {tokens[bad]!r}, is not a number",
+                ) from None
             if not all(math.isfinite(v) for v in values):
                 raise reader_error(path, f"line {lineno}: a NaN or inf field")
             t1, t2, x, y, _, _, _, yaw = values

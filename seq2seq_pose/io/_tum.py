@@ -17,6 +17,7 @@ from .._angles import quat_to_yaw, yaw_to_quat
 from .._atomic import atomic_write, check_target
 from .._validation import check_topic_frame
 from ..exceptions import ReaderError
+from ._files import file_problem
 
 HEADER = "# timestamp tx ty tz qx qy qz qw"
 
@@ -124,6 +125,9 @@ def read_tum(path) -> pd.DataFrame:
     1    0.1  0.1  0.0  1.5708
     """
     name = os.fspath(path)
+    problem = file_problem(name)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise ReaderError(f"read_tum: cannot read {name!r}: {problem}")
     try:
         with open(name, encoding="utf-8") as fh:
             lines = fh.read().splitlines()
@@ -137,6 +141,12 @@ def read_tum(path) -> pd.DataFrame:
         if not text or text.startswith("#"):
             continue
         fields = text.replace(",", " ").split()
+        odd = next((i for i, v in enumerate(fields) if "_" in v), None)
+        if odd is not None:
+            raise ReaderError(
+                f"read_tum: {name!r} line {number}, field {odd + 1}: "
+                f"{fields[odd]!r} is not a number (an underscore)"
+            )
         try:
             values = [float(v) for v in fields]
         except ValueError:
