@@ -69,6 +69,13 @@ def _build_parser() -> argparse.ArgumentParser:
         help="output model file (zip, see seq2seq_pose.save_model)",
     )
     fit.add_argument("--quiet", action="store_true", help="no progress bars")
+    fit.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="random_state of every network the config leaves unseeded "
+        "(default 0: the same command gives the same model)",
+    )
     fit.add_argument("--force", action="store_true", help="replace an existing output")
 
     predict = sub.add_parser("predict", help="predict poses of a recording")
@@ -209,13 +216,20 @@ def _fit(args) -> int:
     model_path = _output(args.model, args.force)
     recording = _read(args.bag, config["topics"])
     model = _model_from_config(config)
+    params = model.get_params()  # seed what the config leaves unseeded
+    seeds = {k: args.seed for k, v in params.items() if k.endswith("random_state")}
+    model.set_params(**{k: v for k, v in seeds.items() if params[k] is None})
     if not args.quiet:
         model.set_params(**{f"{p}verbose": 1 for p in network_prefixes(model)})
     model.fit(recording)
     save_model(
         model,
         model_path,
-        metadata={"format": MODEL_FORMAT, "topics": config["topics"]},
+        metadata={
+            "format": MODEL_FORMAT,
+            "topics": config["topics"],
+            "seed": args.seed,
+        },
         overwrite=args.force,
     )
     print(f"model: {model_path}")

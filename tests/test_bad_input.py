@@ -1543,6 +1543,8 @@ def test_read_topic_csv_on_malformed_exports(kind, n, mutation, data, workdir):
         and "orientation" in culprit
     ):
         must = None  # NaN quaternion -> NaN yaw, from the file's own NaN
+    if mutation == "nan_value" and culprit in GEOMETRY_COLUMNS:
+        must = "error"  # NaN laser geometry: every beam angle would be NaN
     rec, _ = attempt(
         "io.read_topic_csv",
         lambda: io.read_topic_csv({"topic": path}),

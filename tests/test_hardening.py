@@ -551,3 +551,45 @@ def test_cli_refuses_bad_topics_in_a_model(tmp_path, capsys):
     assert cli.main(args) == 1
     err = capsys.readouterr().err
     assert "topics" in err and "scan" in err and "Traceback" not in err
+
+
+# --------------------------------------------------------------------------
+# Reproducible by default
+# --------------------------------------------------------------------------
+TINY_FIT = """
+[sync]
+reference = "scan2"
+[ground_truth]
+source = "ground_truth"
+[orientation]
+"model__estimator__max_epochs" = 1
+[position]
+"model__estimator__max_epochs" = 1
+"model__estimator__hidden_size" = 8
+"model__estimator__embedding_dim" = 4
+"""
+
+
+def test_fit_is_seeded_by_default(tmp_path):
+    from seq2seq_pose import cli
+    from seq2seq_pose.datasets import make_monarch_run
+    from seq2seq_pose.io import write_bag
+    from seq2seq_pose.persistence import read_metadata
+
+    recording = make_monarch_run(8.0, random_state=0)
+    bag = tmp_path / "run.bag"
+    write_bag(recording, bag)
+    config = tmp_path / "c.toml"
+    config.write_text(TINY_FIT)
+    poses = []
+    for name, extra in [("a", []), ("b", []), ("c", ["--seed", "7"])]:
+        model = tmp_path / f"{name}.s2sp"
+        args = ["fit", "--bag", str(bag), "--config", str(config), "--quiet"]
+        assert cli.main([*args, "--model", str(model), *extra]) == 0
+        assert read_metadata(model)["user"]["seed"] == (7 if extra else 0)
+        fitted = load_model(model)
+        est = fitted.position_.named_steps["model"].estimator_
+        assert est.random_state == (7 if extra else 0)
+        poses.append(fitted.predict(recording).to_numpy())
+    np.testing.assert_array_equal(poses[0], poses[1])
+    assert not np.array_equal(poses[0], poses[2])
