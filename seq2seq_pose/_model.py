@@ -261,11 +261,17 @@ class PoseModel(BaseEstimator):
         for name in ("orientation_", "position_", "pose_"):  # from an earlier fit
             self.__dict__.pop(name, None)
         self.fit_seconds_ = {}
-        for name, (estimator, target) in jobs.items():
-            start = time.perf_counter()
-            with _name_bad_inputs(frame):
-                setattr(self, f"{name}_", clone(estimator).fit(frame, target))
-            self.fit_seconds_[name] = time.perf_counter() - start
+        try:
+            for name, (estimator, target) in jobs.items():
+                start = time.perf_counter()
+                with _name_bad_inputs(frame):
+                    setattr(self, f"{name}_", clone(estimator).fit(frame, target))
+                self.fit_seconds_[name] = time.perf_counter() - start
+        except KeyboardInterrupt:
+            from ._net import forget_fit
+
+            forget_fit(self)  # a half-fitted PoseModel must not pass as fitted
+            raise
         return self
 
     @property

@@ -414,3 +414,192 @@ def token_ids(draw, shape, low: int = 4, high: int = 15) -> np.ndarray:
     size = int(np.prod(shape))
     ids = draw(st.lists(st.integers(low, high), min_size=size, max_size=size))
     return np.array(ids, dtype=np.int64).reshape(shape)
+
+
+# ------------------------------------------------------- issue 16: hostile inputs
+def _members(data: bytes) -> dict:
+    import io
+    import zipfile
+
+    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+        return {name: archive.read(name) for name in archive.namelist()}
+
+
+def zip_bytes(members: dict) -> bytes:
+    """A deflated zip of ``{name: bytes}``."""
+    import io
+    import zipfile
+
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    return buffer.getvalue()
+
+
+MODEL_DEFECTS = (
+    "flip",
+    "truncate",
+    "cut_middle",
+    "payload_bomb",
+    "metadata_bomb",
+    "inner_bomb",
+    "deep_json",
+    "versions",
+    "missing_key",
+    "user",
+    "format_version",
+    "classes",
+)
+not_a_table = st.one_of(
+    st.none(), st.integers(), st.text(max_size=5), st.lists(st.integers(), max_size=2)
+)
+
+
+@st.composite
+def hostile_model(draw, original: bytes):
+    """The bytes of a model file ``save_model`` wrote (``original``), damaged
+    one way. Returns ``(data, defect)``: a defect of ``MODEL_DEFECTS``; all
+    but ``flip`` (which may hit a byte nothing reads) must be refused."""
+    import json
+
+    defect = draw(st.sampled_from(MODEL_DEFECTS))
+    if defect == "flip":
+        data = bytearray(original)
+        data[draw(st.integers(0, len(data) - 1))] ^= draw(st.integers(1, 255))
+        return bytes(data), defect
+    if defect == "truncate":
+        return original[: draw(st.integers(0, len(original) - 1))], defect
+    if defect == "cut_middle":  # the central directory points past the data
+        directory = original.find(b"PK\x01\x02")
+        keep = draw(st.integers(0, directory - 1))
+        return original[:keep] + original[directory:], defect
+    members = _members(original)
+    mib = 1 << 20
+    if defect == "payload_bomb":
+        members["model.skops"] = bytes(draw(st.integers(2, 64)) * mib)
+    elif defect == "metadata_bomb":
+        size = draw(st.integers(17, 40)) * mib
+        members["metadata.json"] = b'{"pad": "' + b" " * size + b'"}'
+    elif defect == "inner_bomb":
+        inner = _members(members["model.skops"])
+        inner[draw(st.sampled_from(sorted(inner)))] = bytes(
+            draw(st.integers(2, 16)) * mib
+        )
+        members["model.skops"] = zip_bytes(inner)
+    elif defect == "deep_json":
+        depth = draw(st.sampled_from([1000, 100_000, 200_000]))
+        opener, closer = draw(st.sampled_from([("[", "]"), ('{"a":', "}")]))
+        members["metadata.json"] = (
+            '{"format": "seq2seq_pose.model", "x": '
+            + opener * depth
+            + "1"
+            + closer * depth
+            + "}"
+        ).encode()
+    else:
+        info = json.loads(members["metadata.json"])
+        if defect == "versions":
+            info["versions"] = draw(not_a_table)
+        elif defect == "missing_key":
+            del info[draw(st.sampled_from(["versions", "user", "class", "classes"]))]
+        elif defect == "user":
+            info["user"] = draw(not_a_table)
+        elif defect == "format_version":
+            info["format_version"] = draw(
+                st.one_of(
+                    st.integers().filter(lambda v: v != 1),
+                    st.booleans(),
+                    st.floats(),
+                    st.text(max_size=3),
+                    st.none(),
+                )
+            )
+        elif defect == "classes":
+            info["classes"] = [*info["classes"], draw(st.integers())]
+        members["metadata.json"] = json.dumps(info).encode()
+    return zip_bytes(members), defect
+
+
+class FaultyFile:
+    """A file object whose ``fail_at``-th ``write`` writes half its chunk and
+    raises ``exc`` (a full disk, a file-size limit, Ctrl-C); ``counter[0]``
+    counts the writes of every FaultyFile sharing it."""
+
+    def __init__(self, fh, counter: list, fail_at: int, exc: BaseException | None):
+        self._fh, self._counter, self._fail_at, self._exc = fh, counter, fail_at, exc
+
+    def write(self, data):
+        self._counter[0] += 1
+        if self._exc is not None and self._counter[0] == self._fail_at:
+            self._fh.write(data[: len(data) // 2])
+            raise self._exc
+        return self._fh.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._fh, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._fh.close()
+
+
+def write_faults():
+    """``(fail_at, exc)``: the write call to fail and what it raises."""
+    import errno
+
+    excs = st.sampled_from(
+        [
+            lambda: OSError(errno.ENOSPC, "No space left on device"),
+            lambda: OSError(errno.EFBIG, "File too large"),
+            lambda: KeyboardInterrupt(),
+            lambda: MemoryError(),
+        ]
+    ).map(lambda make: make())
+    return st.tuples(st.integers(1, 40), excs)
+
+
+SCAN_HEADER_DEFECTS = ("none", "swap", "suffix", "letter", "gap", "duplicate", "drop")
+
+
+@st.composite
+def scan_csv_header(draw, n_beams: int):
+    """The ``field.ranges*`` columns of a LaserScan export with ``n_beams``
+    beams, one perhaps misspelt. Returns ``(columns, defect)``; every
+    defect but ``none`` and ``swap`` (column order does not matter) cuts the
+    scan short unless refused."""
+    columns = [f"field.ranges{i}" for i in range(n_beams)]
+    defect = draw(st.sampled_from(SCAN_HEADER_DEFECTS))
+    k = draw(st.integers(1, n_beams - 1))  # ranges0 kept: the layout's marker
+    if defect == "swap":
+        columns[k - 1], columns[k] = columns[k], columns[k - 1]
+    elif defect == "suffix":
+        columns[k] += draw(st.sampled_from(["S", "s", "_", "x", ".0"]))
+    elif defect == "letter":
+        columns[k] = "field.ranges" + draw(st.sampled_from(["S", "O", "l", "I"]))
+    elif defect == "gap":
+        columns[k] = f"field.ranges{n_beams + draw(st.integers(0, 5))}"
+    elif defect == "duplicate":
+        columns[k] = columns[draw(st.integers(0, k - 1))]
+    elif defect == "drop" and k < n_beams - 1:
+        del columns[k]
+    elif defect == "drop":
+        defect = "none"  # the last column dropped: a shorter, valid scan
+        del columns[k]
+    return columns, defect
+
+
+ROS_TIME_LIMIT_NS = 2**32 * 10**9
+# header stamps in ns: ROS time (0 to 2**32 s) or far outside it
+header_stamp_ns = st.one_of(
+    st.integers(0, ROS_TIME_LIMIT_NS - 1),
+    st.sampled_from(
+        [2**64 - 1, 2**63 - 1, 2**63, -1, -(2**63), ROS_TIME_LIMIT_NS, 0, 10**18]
+    ),
+    st.integers(-(2**70), 2**70),
+)
+non_finite_token = st.sampled_from(["nan", "NaN", "inf", "-inf", "Infinity"])
+# numbers as Python writes them with digit separators: never data
+underscore_number = st.from_regex(r"\A-?[0-9]{1,3}(_[0-9]{1,3})+(\.[0-9]{1,3})?\Z")

@@ -45,22 +45,31 @@ from sklearn.exceptions import DataConversionWarning
 from sklearn.utils._param_validation import InvalidParameterError
 from strategies import (
     FATAL_STAMPS,
+    ROS_TIME_LIMIT_NS,
     STAMP_KINDS,
+    FaultyFile,
     any_value,
+    carmen_line,
     carmen_log,
     estimator_params,
     finite_array,
     garbage_bytes,
+    header_stamp_ns,
+    hostile_model,
     junk_name,
     mostly,
+    non_finite_token,
     number_line,
     quaternion_rows,
     rarely,
+    scan_csv_header,
     special,
     synchronized_frame,
     token_ids,
     topic_frame,
+    underscore_number,
     widen,
+    write_faults,
 )
 
 from seq2seq_pose import (
@@ -85,7 +94,7 @@ from seq2seq_pose.config import DEFAULTS, load_config, parse_config
 # counting, outcome checks, settings
 # --------------------------------------------------------------------------
 COUNTS: Counter = Counter()
-COUNTS_KINDS = ("tried", "worked", "clear error", "failed")
+COUNTS_KINDS = ("tried", "worked", "clear error", "failed", "traceback", "silent wrong")
 HANG_S = 20  # a single call longer than this is a hang
 SETTINGS = {
     "deadline": 5000,  # ms; generous, every example is tiny
@@ -109,7 +118,12 @@ def _print_counts(request):
 
     def row(name, names, failed=False):
         n = {k: sum(COUNTS[c, k] for c in names) for k in COUNTS_KINDS}
-        end = f"   (failed: {n['failed']})" if failed else ""
+        end = (
+            f"   (failed: {n['failed']}; tracebacks: {n['traceback']}, "
+            f"silent wrong: {n['silent wrong']})"
+            if failed
+            else ""
+        )
         return (
             f"  {name:<26} {n['tried']:>5} / {n['worked']:>5} / "
             f"{n['clear error']:>5}{end}"
@@ -172,10 +186,12 @@ def attempt(component, call, errors=(), mentions=(), must=None, warns=()):
         except tuple(errors) as exc:
             if must == "work":
                 COUNTS[component, "failed"] += 1
+                COUNTS[component, "traceback"] += 1
                 raise AssertionError(f"{component}: this case must work") from exc
             message = str(exc)
             if mentions and not any(str(m) in message for m in mentions):
                 COUNTS[component, "failed"] += 1
+                COUNTS[component, "traceback"] += 1  # an unclear error
                 raise AssertionError(
                     f"{component}: {type(exc).__name__} {message!r} names none of "
                     f"{sorted(map(str, mentions))}"
@@ -184,12 +200,14 @@ def attempt(component, call, errors=(), mentions=(), must=None, warns=()):
             return None, exc
         except BaseException:
             COUNTS[component, "failed"] += 1
+            COUNTS[component, "traceback"] += 1
             raise
     allowed = (DataWarning, RuntimeWarning, *warns)
     unexpected = [w for w in caught if not issubclass(w.category, allowed)]
     assert not unexpected, [f"{w.category.__name__}: {w.message}" for w in unexpected]
     if must == "error":
         COUNTS[component, "failed"] += 1
+        COUNTS[component, "silent wrong"] += 1
         raise AssertionError(f"{component}: this case must raise, it returned")
     COUNTS[component, "worked"] += 1
     return result, None
@@ -3008,3 +3026,258 @@ def test_bug_translator_text_names_the_column(where):
         y[3, 1] = "north"
     with pytest.raises(RecordingError, match="column"):
         Seq2SeqPositionTranslator(**TINY_S2S).fit(X, y)
+
+
+# --------------------------------------------------------------------------
+# Issue 16: hostile model files, interrupted writes, malformed scan headers,
+# extreme stamps, NaN laser geometry, underscore literals
+# --------------------------------------------------------------------------
+def silent_wrong(component: str, ok: bool, what: str) -> None:
+    """Count and fail a case that returned wrong data without a word."""
+    if not ok:
+        COUNTS[component, "worked"] -= 1
+        COUNTS[component, "failed"] += 1
+        COUNTS[component, "silent wrong"] += 1
+        raise AssertionError(f"{component}: {what}")
+
+
+@pytest.fixture(scope="module")
+def saved_net(workdir):
+    """A small fitted network, its inputs and the bytes of its model file."""
+    from seq2seq_pose import LSTMOrientationRegressor, save_model
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(40, 3))
+    net = LSTMOrientationRegressor(
+        window=4, hidden_sizes=(3,), max_epochs=1, random_state=0
+    ).fit(X, X[:, 0])
+    path = fresh(workdir, ".s2sp")
+    save_model(net, path)
+    return {"net": net, "X": X, "bytes": path.read_bytes(), "path": path}
+
+
+@given(data=st.data())
+@cases(80)
+def test_load_model_on_hostile_files(data, saved_net, workdir):
+    from seq2seq_pose import load_model
+
+    raw, defect = data.draw(hostile_model(saved_net["bytes"]))
+    path = fresh(workdir, ".s2sp")
+    path.write_bytes(raw)
+    model, _ = attempt(
+        "persistence.load_model",
+        lambda: load_model(path),
+        [ReaderError],
+        [path.name],
+        must=None if defect == "flip" else "error",
+        warns=(UserWarning,),  # a flipped version string: "saved by ..."
+    )
+    path.unlink()
+    if model is not None:  # a flip nothing reads: the very same network
+        X = saved_net["X"]
+        same = np.array_equal(model.predict(X), saved_net["net"].predict(X))
+        silent_wrong("persistence.load_model", same, f"{defect}: another model")
+
+
+@given(
+    writer=st.sampled_from(["save_model", "write_tum", "write_report"]),
+    fault=write_faults(),
+    existing=st.booleans(),
+)
+@cases(60)
+def test_interrupted_writes_keep_the_old_file_or_the_new(
+    writer, fault, existing, saved_net, workdir
+):
+    from unittest import mock
+
+    from seq2seq_pose import _atomic, load_model, save_model
+    from seq2seq_pose.experiment import write_report
+
+    fail_at, exc = fault
+    folder = fresh(workdir, "_writes")
+    folder.mkdir()
+    target = folder / ("report.md" if writer == "write_report" else "out")
+    if existing:
+        target.write_bytes(b"the old file")
+    stamps = np.arange(50) * 0.1
+    result = _report_result() if writer == "write_report" else None
+    write = {
+        "save_model": lambda: save_model(saved_net["net"], target, overwrite=True),
+        "write_tum": lambda: io.write_tum(
+            target, stamps, np.zeros((50, 3)), overwrite=True
+        ),
+        "write_report": lambda: write_report(result, folder, overwrite=True),
+    }[writer]
+    counter, real_open = [0], open
+
+    def faulty_open(*args, **kwargs):
+        return FaultyFile(real_open(*args, **kwargs), counter, fail_at, exc)
+
+    with mock.patch.object(_atomic, "open", faulty_open, create=True):
+        _, error = attempt(f"atomic {writer}", write, [type(exc)])
+    component = f"atomic {writer}"
+    temporary = [p.name for p in folder.iterdir() if p.name.endswith(".part")]
+    silent_wrong(component, not temporary, f"temporary files left: {temporary}")
+    if error is not None:  # the old file, or none
+        kept = target.read_bytes() == b"the old file" if existing else None
+        ok = kept if existing else not target.exists()
+        COUNTS[component, "worked"] += 1  # counted back by silent_wrong if not
+        silent_wrong(component, ok, f"write {fail_at} failed: target damaged")
+        COUNTS[component, "worked"] -= 1
+    elif writer == "save_model":
+        X = saved_net["X"]
+        same = np.array_equal(
+            load_model(target).predict(X), saved_net["net"].predict(X)
+        )
+        silent_wrong(component, same, "the new model differs")
+    elif writer == "write_tum":
+        silent_wrong(component, len(io.read_tum(target)) == 50, "poses lost")
+    else:
+        silent_wrong(component, "# seq2seq_pose demo" in target.read_text(), "")
+
+
+def _report_result():
+    """A tiny ExperimentResult without figures (write_report's text only)."""
+    from seq2seq_pose.experiment import ExperimentResult
+
+    fields = ExperimentResult.__dataclass_fields__
+    values = dict.fromkeys(fields)
+    values.update(
+        dataset="sim",
+        table=pd.DataFrame({"metric": ["x RMSE (m)"], "value": [0.5]}),
+        timings={"fit": 1.0},
+        xy_stages={},
+    )
+    return ExperimentResult(**values)
+
+
+LASER_GEOMETRY_VALUES = ["-1.5", "0.25", "0.0", "30.0"]
+
+
+def _scan_export(columns, stamps, geometry_rows=None) -> str:
+    header = CSV_HEADER + list(GEOMETRY_COLUMNS) + columns
+    rows = []
+    for i, stamp in enumerate(stamps):
+        geometry = (geometry_rows or {}).get(i, LASER_GEOMETRY_VALUES)
+        rows.append(
+            [str(i), str(i), str(stamp), "laser", *geometry] + ["1.5"] * len(columns)
+        )
+    return "\n".join(",".join(r) for r in [header, *rows]) + "\n"
+
+
+@given(n_beams=st.integers(2, 12), data=st.data())
+@cases(60)
+def test_read_topic_csv_on_malformed_scan_headers(n_beams, data, workdir):
+    columns, defect = data.draw(scan_csv_header(n_beams))
+    path = fresh(workdir, ".csv")
+    stamps = [10**9 + 10**8 * i for i in range(3)]
+    path.write_text(_scan_export(columns, stamps))
+    must = "work" if defect in ("none", "swap") else "error"
+    rec, _ = attempt(
+        "io.read_topic_csv header",
+        lambda: io.read_topic_csv({"scan": path}),
+        [ReaderError],
+        ["field.ranges"] if must == "error" else [],
+        must=must,
+    )
+    if rec is not None:
+        check_recording_output(rec)
+        n = len([c for c in columns if c.startswith("field.ranges")])
+        silent_wrong(
+            "io.read_topic_csv header",
+            rec["scan"].shape[1] - 1 == n,
+            "beams lost",
+        )
+
+
+@given(stamp=header_stamp_ns, row=st.integers(0, 2))
+@cases(60)
+def test_read_topic_csv_on_extreme_stamps(stamp, row, workdir):
+    stamps = [10**9 + 10**8 * i for i in range(3)]
+    stamps[row] = stamp
+    path = fresh(workdir, ".csv")
+    path.write_text(_scan_export(["field.ranges0", "field.ranges1"], stamps))
+    valid = 0 <= stamp < ROS_TIME_LIMIT_NS
+    rec, _ = attempt(
+        "io.read_topic_csv stamps",
+        lambda: io.read_topic_csv({"scan": path}),
+        [ReaderError],
+        ["field.header.stamp"],
+        must="work" if valid else "error",
+    )
+    if rec is not None:
+        check_recording_output(rec)
+        got = rec["scan"]["stamp"].to_numpy()
+        silent_wrong(
+            "io.read_topic_csv stamps",
+            np.isclose(got, stamp / 1e9, rtol=0, atol=1e-6).any(),
+            f"stamp {stamp} read as {got}",
+        )
+
+
+@given(
+    reader=st.sampled_from(["csv", "carmen", "bag"]),
+    field=st.integers(0, 3),
+    value=non_finite_token,
+    row=st.integers(0, 2),
+)
+@cases(40)
+def test_readers_refuse_non_finite_laser_geometry(reader, field, value, row, workdir):
+    component = f"laser geometry ({reader})"
+    if reader == "csv":
+        path = fresh(workdir, ".csv")
+        geometry = list(LASER_GEOMETRY_VALUES)
+        geometry[field] = value
+        stamps = [10**9 + 10**8 * i for i in range(3)]
+        path.write_text(_scan_export(["field.ranges0"], stamps, {row: geometry}))
+        read = lambda: io.read_topic_csv({"scan": path})  # noqa: E731
+        mentions = [GEOMETRY_COLUMNS[field]]
+    elif reader == "carmen":
+        path = fresh(workdir, ".log")
+        lines = []
+        for i in range(3):
+            tokens = carmen_line("ROBOTLASER1", 3, 10.0 + 0.1 * i)
+            if i == row:
+                tokens[2 + field] = value  # start, fov, resolution, max range
+            lines.append(" ".join(tokens))
+        path.write_text("\n".join(lines) + "\n")
+        read = lambda: io.read_carmen(path)  # noqa: E731
+        mentions = [f"line {row + 1}"]
+    else:
+        path = fresh(workdir, ".bag")
+        frame = pd.DataFrame({"stamp": [1.0, 1.1, 1.2], "range_0000": [1.0, 1.0, 1.0]})
+        frame.attrs.update(
+            angle_min=-1.5, angle_increment=0.25, range_min=0.0, range_max=30.0
+        )
+        frame.attrs[sorted(frame.attrs)[field]] = float(value)
+        io.write_bag({"scan": frame}, path)
+        read = lambda: io.read_bag(path)  # noqa: E731
+        mentions = [path.name]
+    attempt(component, read, [ReaderError], mentions, must="error")
+
+
+@given(
+    fmt=st.sampled_from(["tum", "relations", "carmen"]),
+    token=underscore_number,
+    data=st.data(),
+)
+@cases(60)
+def test_readers_refuse_underscore_literals(fmt, token, data, workdir):
+    if fmt == "carmen":  # FLASER: count, ranges, 6 pose fields and the stamp
+        tokens = carmen_line("FLASER", 3, 10.0)
+        tokens[data.draw(st.integers(1, 3 + 8))] = token
+        read, suffix = io.read_carmen, ".log"
+    else:
+        tokens = ["1.0", "2.0", *["0.0"] * 5, "1.0"]
+        tokens[data.draw(st.integers(0, 7))] = token
+        read = io.read_tum if fmt == "tum" else io.read_relations
+        suffix = f".{fmt}"
+    path = fresh(workdir, suffix)
+    path.write_text(" ".join(tokens) + "\n")
+    attempt(
+        f"underscores ({fmt})",
+        lambda: read(path),
+        [ReaderError],
+        [path.name],
+        must="error",
+    )

@@ -593,3 +593,28 @@ def test_fit_is_seeded_by_default(tmp_path):
         poses.append(fitted.predict(recording).to_numpy())
     np.testing.assert_array_equal(poses[0], poses[1])
     assert not np.array_equal(poses[0], poses[2])
+
+
+def test_interrupted_pose_model_is_not_fitted():
+    from conftest import make_toy_recording
+
+    from seq2seq_pose import PoseModel
+    from seq2seq_pose.pipelines import (
+        make_orientation_pipeline,
+        make_position_pipeline,
+    )
+
+    model = PoseModel(
+        orientation=make_orientation_pipeline(model__estimator__max_epochs=1),
+        position=make_position_pipeline(
+            model__estimator__max_epochs=3,
+            model__estimator__hidden_size=4,
+            model__estimator__embedding_dim=2,
+            model__estimator__callbacks=[InterruptAt("epoch")],
+        ),
+    )
+    with pytest.raises(KeyboardInterrupt):
+        model.fit(make_toy_recording(6.0, seed=0))
+    with pytest.raises(NotFittedError):
+        check_is_fitted(model)
+    assert not hasattr(model, "orientation_")
