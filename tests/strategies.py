@@ -603,3 +603,13 @@ header_stamp_ns = st.one_of(
 non_finite_token = st.sampled_from(["nan", "NaN", "inf", "-inf", "Infinity"])
 # numbers as Python writes them with digit separators: never data
 underscore_number = st.from_regex(r"\A-?[0-9]{1,3}(_[0-9]{1,3})+(\.[0-9]{1,3})?\Z")
+
+SPECIAL_FILES = ("fifo", "zero", "loop", "folder")
+# a config value that tomllib cannot turn into data: an integer beyond
+# Python's 4300-digit limit, or arrays / inline tables nested too deeply
+hostile_toml_value = st.one_of(
+    st.integers(4301, 6000).map(lambda n: "9" * n),
+    st.tuples(
+        st.sampled_from([("[", "]"), ("{a=", "}")]), st.integers(3000, 100_000)
+    ).map(lambda t: t[0][0] * t[1] + "1" + t[0][1] * t[1]),
+)

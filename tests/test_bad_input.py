@@ -46,6 +46,7 @@ from sklearn.utils._param_validation import InvalidParameterError
 from strategies import (
     FATAL_STAMPS,
     ROS_TIME_LIMIT_NS,
+    SPECIAL_FILES,
     STAMP_KINDS,
     FaultyFile,
     any_value,
@@ -56,6 +57,7 @@ from strategies import (
     garbage_bytes,
     header_stamp_ns,
     hostile_model,
+    hostile_toml_value,
     junk_name,
     mostly,
     non_finite_token,
@@ -3278,6 +3280,63 @@ def test_readers_refuse_underscore_literals(fmt, token, data, workdir):
         f"underscores ({fmt})",
         lambda: read(path),
         [ReaderError],
+        [path.name],
+        must="error",
+    )
+
+
+def _special_file(kind: str, folder: Path, suffix: str) -> Path:
+    import os
+
+    path = fresh(folder, suffix)
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "zero":
+        path.symlink_to("/dev/zero")
+    elif kind == "loop":
+        path.symlink_to(path)
+    else:
+        path.mkdir()
+    return path
+
+
+SPECIAL_READERS = {
+    ".tum": io.read_tum,
+    ".relations": io.read_relations,
+    ".log": io.read_carmen,
+    ".bag": io.read_bag,
+    ".csv": lambda p: io.read_topic_csv({"topic": p}),
+    "recording.log": io.read_recording,
+}
+
+
+@given(
+    kind=st.sampled_from(SPECIAL_FILES),
+    suffix=st.sampled_from(sorted(SPECIAL_READERS)),
+)
+@cases(40)
+def test_readers_on_special_files(kind, suffix, workdir):
+    if kind == "folder" and suffix in (".bag", "recording.log"):
+        return  # a folder may be a ROS 2 bag or a folder of CSVs
+    path = _special_file(kind, workdir, suffix.removeprefix("recording"))
+    attempt(
+        f"special files ({kind})",
+        lambda: SPECIAL_READERS[suffix](path),
+        [ReaderError],
+        [path.name],
+        must="error",
+    )
+
+
+@given(section=st.sampled_from(["sync", "orientation"]), value=hostile_toml_value)
+@cases(20)
+def test_load_config_on_hostile_values(section, value, workdir):
+    path = fresh(workdir, ".toml")
+    path.write_text(f"[{section}]\ntolerance = {value}\n")
+    attempt(
+        "config (hostile TOML)",
+        lambda: load_config(path),
+        [ConfigError],
         [path.name],
         must="error",
     )
