@@ -51,6 +51,7 @@ def _build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="seq2seq-pose-demo", help="report folder")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--quiet", action="store_true", help="no progress bars")
+    demo.add_argument("--force", action="store_true", help="replace an existing output")
     variant = demo.add_mutually_exclusive_group()
     variant.add_argument(
         "--relative",
@@ -98,6 +99,14 @@ def _build_parser() -> argparse.ArgumentParser:
         "seq2seq_pose.save_model)",
     )
     fit.add_argument("--quiet", action="store_true", help="no progress bars")
+    fit.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="random_state of every network the config leaves unseeded "
+        "(default 0: the same command gives the same model)",
+    )
+    fit.add_argument("--force", action="store_true", help="replace an existing output")
 
     predict = sub.add_parser("predict", help="predict poses of a recording")
     predict.add_argument("--model", required=True, help="a file save_model wrote")
@@ -112,6 +121,9 @@ def _build_parser() -> argparse.ArgumentParser:
         "qw; kitti: 12 numbers of the 3x4 pose matrix a line, no stamps",
     )
     predict.add_argument("--quiet", action="store_true", help="no progress bar")
+    predict.add_argument(
+        "--force", action="store_true", help="replace an existing output"
+    )
 
     evaluate = sub.add_parser("evaluate", help="score poses against ground truth")
     evaluate.add_argument("--poses", required=True, help="poses (csv or tum)")
@@ -181,11 +193,28 @@ def _writable_folder(path) -> Path:
     return folder
 
 
+def _output(path, force: bool) -> Path:
+    """An output file checked before any work: not a folder, not an existing
+    file unless ``--force``, in a writable folder."""
+    from ._atomic import check_target
+
+    path = Path(path)
+    try:
+        check_target(path, overwrite=force)
+    except FileExistsError:
+        raise CommandError(f"{path} exists already; --force replaces it") from None
+    except IsADirectoryError:
+        raise CommandError(f"{path} is a directory, not a file") from None
+    _writable_folder(path.parent)
+    return path
+
+
 def _demo(args) -> int:
     from .experiment import run_experiment
     from .report import format_table, write_report
 
     out = _writable_folder(args.out)
+    _output(out / "report.md", args.force)
     result = run_experiment(
         args.dataset,
         fast=args.fast,
@@ -198,7 +227,7 @@ def _demo(args) -> int:
     print(
         "timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items())
     )
-    print(f"report: {write_report(result, out)}")
+    print(f"report: {write_report(result, out, overwrite=args.force)}")
     return 0
 
 
@@ -560,8 +589,7 @@ def _fit(args) -> int:
 
     _check_window_args(args)
     config = load_config(args.config) if args.config else None
-    model_path = Path(args.model)
-    _writable_folder(model_path.parent)
+    model_path = _output(args.model, args.force)
     recording = _read(args.bag, config["topics"] if config else None)
     notes = []
     source = None
@@ -631,9 +659,9 @@ def _fit(args) -> int:
         "ground_truth": args.ground_truth or target,
         "preset": None if config else args.preset,
         "window": list(window) if window else None,
+        "seed": args.seed,
     }
-    with _Atomic(model_path) as tmp:
-        save_model(model, tmp, metadata=metadata)
+    save_model(model, model_path, metadata=metadata, overwrite=args.force)
     print(f"model: {model_path}")
     return 0
 
@@ -671,7 +699,16 @@ def _load_bundle(path) -> dict:
             "a pose model"
         )
     user = read_metadata(path).get("user") or {}
-    return {"model": model, "topics": user.get("topics"), "inputs": user.get("inputs")}
+    topics = user.get("topics")
+    if topics is not None and not (
+        isinstance(topics, dict)
+        and all(isinstance(v, str) for v in [*topics, *topics.values()])
+    ):
+        raise ReaderError(
+            f"{path}: metadata.json: user.topics must map topic names to topic "
+            f"names (text), got {str(topics)[:80]!r}"
+        )
+    return {"model": model, "topics": topics, "inputs": user.get("inputs")}
 
 
 def _kitti_rows(poses: pd.DataFrame) -> np.ndarray:
@@ -686,8 +723,7 @@ def _predict(args) -> int:
 
     _check_window_args(args)
     bundle = _load_bundle(args.model)
-    out = Path(args.out)
-    _writable_folder(out.parent)
+    out = _output(args.out, args.force)
     recording = _read(args.bag, bundle.get("topics"))
     inputs = bundle.get("inputs")
     if inputs and all(k in recording for k in inputs):
@@ -824,14 +860,14 @@ def _format_relations(rows: list[dict], total: int, tolerance: float) -> str:
             },
         }
     )
-    from .experiment import format_table
+    from .report import format_table
 
     lines.append(format_table(table))
     return "\n".join(lines)
 
 
 def _format_truth(rows: list[dict]) -> str:
-    from .experiment import format_table
+    from .report import format_table
 
     first = rows[0]
     names = [
@@ -1008,8 +1044,9 @@ def main(argv=None) -> int:
             raise
         print(f"seq2seq-pose: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:  # pragma: no cover
-        print("seq2seq-pose: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:
+        # Ctrl-C: no output was written (writers are atomic), exit 128 + SIGINT
+        print("seq2seq-pose: interrupted; nothing written", file=sys.stderr)
         return 130
     finally:
         warnings.showwarning = shown

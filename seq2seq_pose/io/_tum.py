@@ -14,8 +14,10 @@ import numpy as np
 import pandas as pd
 
 from .._angles import quat_to_yaw, yaw_to_quat
+from .._atomic import atomic_write, check_target
 from .._validation import check_topic_frame
 from ..exceptions import ReaderError
+from ._files import file_problem
 
 HEADER = "# timestamp tx ty tz qx qy qz qw"
 
@@ -47,13 +49,16 @@ def _poses_array(poses, degrees: bool) -> np.ndarray:
     return arr
 
 
-def write_tum(path, stamps, poses=None, *, degrees: bool = False) -> None:
+def write_tum(
+    path, stamps, poses=None, *, degrees: bool = False, overwrite: bool = False
+) -> None:
     """Write planar poses as a TUM trajectory file.
 
     Parameters
     ----------
     path : str or os.PathLike
-        File to write (overwritten).
+        File to write, atomically: a failure part-way leaves the old file,
+        or nothing.
     stamps : array-like of shape (n,), or a DataFrame of poses
         Stamps in seconds, written with 9 decimals. A DataFrame with a
         ``stamp`` column and the pose columns (what ``PoseModel.predict``
@@ -65,11 +70,15 @@ def write_tum(path, stamps, poses=None, *, degrees: bool = False) -> None:
         with 9 decimals. Left out when ``stamps`` is a frame.
     degrees : bool, default=False
         Yaw given in degrees.
+    overwrite : bool, default=False
+        Replace an existing file.
 
     Raises
     ------
     ValueError
         Shapes that do not match, or non-finite values.
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
 
     Examples
     --------
@@ -91,6 +100,7 @@ def write_tum(path, stamps, poses=None, *, degrees: bool = False) -> None:
                 "x, y and yaw (or qx, qy, qz, qw)"
             )
         stamps, poses = stamps["stamp"], stamps
+    check_target(path, overwrite=overwrite, owner="write_tum")
     t = np.asarray(stamps, dtype=np.float64)
     arr = _poses_array(poses, degrees)
     if t.shape != (len(arr),):
@@ -101,7 +111,8 @@ def write_tum(path, stamps, poses=None, *, degrees: bool = False) -> None:
         raise ValueError("write_tum: stamps and poses must be finite")
     qx, qy, qz, qw = yaw_to_quat(arr[:, 2])
     table = np.column_stack([t, arr[:, 0], arr[:, 1], np.zeros(len(t)), qx, qy, qz, qw])
-    np.savetxt(os.fspath(path), table, fmt="%.9f", delimiter=" ", header=HEADER[2:])
+    with atomic_write(path, "w", overwrite=overwrite, owner="write_tum") as fh:
+        np.savetxt(fh, table, fmt="%.9f", delimiter=" ", header=HEADER[2:])
 
 
 def read_tum(path) -> pd.DataFrame:
@@ -138,6 +149,9 @@ def read_tum(path) -> pd.DataFrame:
     1    0.1  0.1  0.0  1.5708
     """
     name = os.fspath(path)
+    problem = file_problem(name)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise ReaderError(f"read_tum: cannot read {name!r}: {problem}")
     try:
         with open(name, encoding="utf-8") as fh:
             lines = fh.read().splitlines()
@@ -151,6 +165,12 @@ def read_tum(path) -> pd.DataFrame:
         if not text or text.startswith("#"):
             continue
         fields = text.replace(",", " ").split()
+        odd = next((i for i, v in enumerate(fields) if "_" in v), None)
+        if odd is not None:
+            raise ReaderError(
+                f"read_tum: {name!r} line {number}, field {odd + 1}: "
+                f"{fields[odd]!r} is not a number (an underscore)"
+            )
         try:
             values = [float(v) for v in fields]
         except ValueError:
