@@ -82,7 +82,6 @@ def _build_parser() -> argparse.ArgumentParser:
         "default: the recording's ground_truth or encoders topic",
     )
     _window_options(fit, "train")
-    fit.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     fit.add_argument(
         "--preset",
         choices=PRESETS,
@@ -542,8 +541,14 @@ def _tune_networks(model, quiet: bool, seed: int | None) -> None:
     update = {}
     if not quiet:
         update.update({k: 1 for k in params if k.endswith("model__estimator__verbose")})
-    if seed is not None:
-        update.update({k: seed for k in params if k.endswith("random_state")})
+    if seed is not None:  # what the config leaves unseeded
+        update.update(
+            {
+                k: seed
+                for k, v in params.items()
+                if k.endswith("random_state") and v is None
+            }
+        )
     if update:
         model.set_params(**update)
 
@@ -693,11 +698,6 @@ def _load_bundle(path) -> dict:
     if not path.is_file():
         raise CommandError(f"{path}: no such model file")
     model = load_model(path)  # refuses pickles and untrusted classes
-    if not isinstance(model, PoseModel):
-        raise CommandError(
-            f"{path}: holds a {type(model).__name__}, not a PoseModel; predict needs "
-            "a pose model"
-        )
     user = read_metadata(path).get("user") or {}
     topics = user.get("topics")
     if topics is not None and not (
@@ -707,6 +707,11 @@ def _load_bundle(path) -> dict:
         raise ReaderError(
             f"{path}: metadata.json: user.topics must map topic names to topic "
             f"names (text), got {str(topics)[:80]!r}"
+        )
+    if not isinstance(model, PoseModel):
+        raise CommandError(
+            f"{path}: holds a {type(model).__name__}, not a PoseModel; predict needs "
+            "a pose model"
         )
     return {"model": model, "topics": topics, "inputs": user.get("inputs")}
 
@@ -722,8 +727,8 @@ def _predict(args) -> int:
     from .io import write_tum
 
     _check_window_args(args)
-    bundle = _load_bundle(args.model)
     out = _output(args.out, args.force)
+    bundle = _load_bundle(args.model)
     recording = _read(args.bag, bundle.get("topics"))
     inputs = bundle.get("inputs")
     if inputs and all(k in recording for k in inputs):

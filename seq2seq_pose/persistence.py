@@ -447,7 +447,12 @@ def load_model(path, *, trusted: bool = False):
 
         return joblib.load(path)
     info, payload = opened
-    payload = _renamed(payload)  # class paths of the flat layout
+    try:
+        payload = _renamed(payload)  # class paths of the flat layout
+    except (RecursionError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+        raise ReaderError(
+            f"cannot read model {path}: {type(exc).__name__}: {exc}"
+        ) from None
     saved = info["versions"].get("seq2seq_pose")
     if saved != __version__:
         warnings.warn(

@@ -3093,7 +3093,7 @@ def test_interrupted_writes_keep_the_old_file_or_the_new(
     from unittest import mock
 
     from seq2seq_pose import _atomic, load_model, save_model
-    from seq2seq_pose.experiment import write_report
+    from seq2seq_pose.report import write_report
 
     fail_at, exc = fault
     folder = fresh(workdir, "_writes")

@@ -158,7 +158,7 @@ def test_write_tum_interrupted_keeps_the_old_file(tmp_path, monkeypatch):
 
 
 def test_write_report_refuses_an_existing_report(tmp_path):
-    from seq2seq_pose.experiment import check_report_folder
+    from seq2seq_pose.report import check_report_folder
 
     (tmp_path / "report.md").write_text("old")
     with pytest.raises(FileExistsError, match="report.md"):
