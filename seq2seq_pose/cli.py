@@ -51,6 +51,7 @@ def _build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="seq2seq-pose-demo", help="report folder")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--quiet", action="store_true", help="no progress bars")
+    demo.add_argument("--force", action="store_true", help="replace an existing output")
     variant = demo.add_mutually_exclusive_group()
     variant.add_argument(
         "--relative",
@@ -81,7 +82,6 @@ def _build_parser() -> argparse.ArgumentParser:
         "default: the recording's ground_truth or encoders topic",
     )
     _window_options(fit, "train")
-    fit.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     fit.add_argument(
         "--preset",
         choices=PRESETS,
@@ -98,6 +98,14 @@ def _build_parser() -> argparse.ArgumentParser:
         "seq2seq_pose.save_model)",
     )
     fit.add_argument("--quiet", action="store_true", help="no progress bars")
+    fit.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="random_state of every network the config leaves unseeded "
+        "(default 0: the same command gives the same model)",
+    )
+    fit.add_argument("--force", action="store_true", help="replace an existing output")
 
     predict = sub.add_parser("predict", help="predict poses of a recording")
     predict.add_argument("--model", required=True, help="a file save_model wrote")
@@ -112,6 +120,9 @@ def _build_parser() -> argparse.ArgumentParser:
         "qw; kitti: 12 numbers of the 3x4 pose matrix a line, no stamps",
     )
     predict.add_argument("--quiet", action="store_true", help="no progress bar")
+    predict.add_argument(
+        "--force", action="store_true", help="replace an existing output"
+    )
 
     evaluate = sub.add_parser("evaluate", help="score poses against ground truth")
     evaluate.add_argument("--poses", required=True, help="poses (csv or tum)")
@@ -181,11 +192,28 @@ def _writable_folder(path) -> Path:
     return folder
 
 
+def _output(path, force: bool) -> Path:
+    """An output file checked before any work: not a folder, not an existing
+    file unless ``--force``, in a writable folder."""
+    from ._atomic import check_target
+
+    path = Path(path)
+    try:
+        check_target(path, overwrite=force)
+    except FileExistsError:
+        raise CommandError(f"{path} exists already; --force replaces it") from None
+    except IsADirectoryError:
+        raise CommandError(f"{path} is a directory, not a file") from None
+    _writable_folder(path.parent)
+    return path
+
+
 def _demo(args) -> int:
     from .experiment import run_experiment
     from .report import constant_warnings, format_table, smoke_test_note, write_report
 
     out = _writable_folder(args.out)
+    _output(out / "report.md", args.force)
     result = run_experiment(
         args.dataset,
         fast=args.fast,
@@ -201,7 +229,7 @@ def _demo(args) -> int:
     print(
         "timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items())
     )
-    report = write_report(result, out)
+    report = write_report(result, out, overwrite=args.force)
     print(f"report: {report} (figures for scripts: {report.parent / 'results.json'})")
     return 0
 
@@ -517,8 +545,14 @@ def _tune_networks(model, quiet: bool, seed: int | None) -> None:
     update = {}
     if not quiet:
         update.update({k: 1 for k in params if k.endswith("model__estimator__verbose")})
-    if seed is not None:
-        update.update({k: seed for k in params if k.endswith("random_state")})
+    if seed is not None:  # what the config leaves unseeded
+        update.update(
+            {
+                k: seed
+                for k, v in params.items()
+                if k.endswith("random_state") and v is None
+            }
+        )
     if update:
         model.set_params(**update)
 
@@ -564,8 +598,7 @@ def _fit(args) -> int:
 
     _check_window_args(args)
     config = load_config(args.config) if args.config else None
-    model_path = Path(args.model)
-    _writable_folder(model_path.parent)
+    model_path = _output(args.model, args.force)
     recording = _read(args.bag, config["topics"] if config else None)
     notes = []
     source = None
@@ -635,9 +668,9 @@ def _fit(args) -> int:
         "ground_truth": args.ground_truth or target,
         "preset": None if config else args.preset,
         "window": list(window) if window else None,
+        "seed": args.seed,
     }
-    with _Atomic(model_path) as tmp:
-        save_model(model, tmp, metadata=metadata)
+    save_model(model, model_path, metadata=metadata, overwrite=args.force)
     print(f"model: {model_path}")
     return 0
 
@@ -669,13 +702,22 @@ def _load_bundle(path) -> dict:
     if not path.is_file():
         raise CommandError(f"{path}: no such model file")
     model = load_model(path)  # refuses pickles and untrusted classes
+    user = read_metadata(path).get("user") or {}
+    topics = user.get("topics")
+    if topics is not None and not (
+        isinstance(topics, dict)
+        and all(isinstance(v, str) for v in [*topics, *topics.values()])
+    ):
+        raise ReaderError(
+            f"{path}: metadata.json: user.topics must map topic names to topic "
+            f"names (text), got {str(topics)[:80]!r}"
+        )
     if not isinstance(model, PoseModel):
         raise CommandError(
             f"{path}: holds a {type(model).__name__}, not a PoseModel; predict needs "
             "a pose model"
         )
-    user = read_metadata(path).get("user") or {}
-    return {"model": model, "topics": user.get("topics"), "inputs": user.get("inputs")}
+    return {"model": model, "topics": topics, "inputs": user.get("inputs")}
 
 
 def _kitti_rows(poses: pd.DataFrame) -> np.ndarray:
@@ -689,9 +731,8 @@ def _predict(args) -> int:
     from .io import write_tum
 
     _check_window_args(args)
+    out = _output(args.out, args.force)
     bundle = _load_bundle(args.model)
-    out = Path(args.out)
-    _writable_folder(out.parent)
     recording = _read(args.bag, bundle.get("topics"))
     inputs = bundle.get("inputs")
     if inputs and all(k in recording for k in inputs):
@@ -828,14 +869,14 @@ def _format_relations(rows: list[dict], total: int, tolerance: float) -> str:
             },
         }
     )
-    from .experiment import format_table
+    from .report import format_table
 
     lines.append(format_table(table))
     return "\n".join(lines)
 
 
 def _format_truth(rows: list[dict]) -> str:
-    from .experiment import format_table
+    from .report import format_table
 
     first = rows[0]
     names = [
@@ -1012,8 +1053,9 @@ def main(argv=None) -> int:
             raise
         print(f"seq2seq-pose: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:  # pragma: no cover
-        print("seq2seq-pose: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:
+        # Ctrl-C: no output was written (writers are atomic), exit 128 + SIGINT
+        print("seq2seq-pose: interrupted; nothing written", file=sys.stderr)
         return 130
     finally:
         warnings.showwarning = shown

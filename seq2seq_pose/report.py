@@ -8,16 +8,14 @@ the Markdown table it (and the command line, and the benchmarks) print.
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from . import metrics
+from ._atomic import atomic_write, check_target, write_text
 from ._warnings import constant_message
 
 __all__ = [
@@ -179,32 +177,7 @@ def _optiodom_rows(result) -> list[dict]:
     return rows
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` into a temporary file beside ``path``, then rename it
-    over ``path``: a failure part-way leaves the old file (or none)."""
-    try:
-        mode = path.stat().st_mode & 0o777
-    except OSError:
-        mask = os.umask(0)
-        os.umask(mask)
-        mode = 0o666 & ~mask
-    descriptor, temporary = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.name}.", suffix=".part"
-    )
-    try:
-        with open(descriptor, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(temporary, mode)
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temporary)
-        raise
-
-
-def write_results(result, out) -> Path:
+def write_results(result, out, *, overwrite: bool = False) -> Path:
     """Write ``results.json`` (:func:`results_rows` and the run's settings,
     timings and warnings) into the folder ``out``; returns its path."""
     out = Path(out)
@@ -219,12 +192,40 @@ def write_results(result, out) -> Path:
         "rows": results_rows(result),
     }
     path = out / "results.json"
-    _write_atomic(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
+    write_text(
+        path,
+        json.dumps(document, indent=2, allow_nan=False) + "\n",
+        overwrite=overwrite,
+        owner="write_report",
+    )
     return path
 
 
-def write_report(result, out) -> Path:
+REPORT_FILES = (
+    "report.md",
+    "yaw.png",
+    "x.png",
+    "y.png",
+    "error.png",
+    "trajectory.png",
+    "results.json",
+)
+
+
+def check_report_folder(out, *, overwrite: bool = False) -> Path:
+    """``out`` as a Path once :func:`write_report` may write there:
+    ``FileExistsError`` if it holds a report and ``overwrite`` is False."""
+    out = Path(out)
+    for name in REPORT_FILES:
+        check_target(out / name, overwrite=overwrite, owner="write_report")
+    return out
+
+
+def write_report(result, out, *, overwrite: bool = False) -> Path:
     """Write ``report.md``, its figures and ``results.json`` into ``out``.
+
+    Each file is written atomically (a failure leaves the old file, or
+    nothing), ``report.md`` last.
 
     Parameters
     ----------
@@ -232,6 +233,9 @@ def write_report(result, out) -> Path:
         What :func:`~seq2seq_pose.experiment.run_experiment` returned.
     out : str or path-like
         The folder; made if missing.
+    overwrite : bool, default=False
+        Replace the files of an earlier report; without it, a folder that
+        holds one raises ``FileExistsError`` before anything is written.
 
     Returns
     -------
@@ -240,7 +244,7 @@ def write_report(result, out) -> Path:
     """
     from .plotting import plot_axis, plot_error, plot_trajectory
 
-    out = Path(out)
+    out = check_report_folder(out, overwrite=overwrite)
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"# seq2seq_pose demo: {result.dataset}", ""]
     note = smoke_test_note(result)
@@ -290,11 +294,17 @@ def write_report(result, out) -> Path:
         }
         import matplotlib.pyplot as plt
 
-        for name, fig in figures.items():
-            fig.savefig(out / name, dpi=110)
-            plt.close(fig)
-            lines += [f"![{name[:-4]}]({name})", ""]
-    write_results(result, out)
+        try:
+            for name, fig in figures.items():
+                with atomic_write(
+                    out / name, "wb", overwrite=overwrite, owner="write_report"
+                ) as fh:
+                    fig.savefig(fh, format="png", dpi=110)
+                lines += [f"![{name[:-4]}]({name})", ""]
+        finally:
+            for fig in figures.values():
+                plt.close(fig)
+    write_results(result, out, overwrite=overwrite)
     path = out / "report.md"
-    _write_atomic(path, "\n".join(lines))
+    write_text(path, "\n".join(lines), overwrite=overwrite, owner="write_report")
     return path
