@@ -127,6 +127,8 @@ def results_rows(result) -> list[dict]:
     }
     table = result.table
     rows = []
+    if "reference" not in table.columns:  # not the demo's table layout
+        return rows
     for reference in dict.fromkeys(table["reference"]):
         part = table[table["reference"] == reference].set_index("metric")
         for method, stages in ((result.method, _STAGES), ("odometry", ("raw",))):
