@@ -308,18 +308,24 @@ def test_sigint_during_fit_exits_130_and_writes_nothing(tmp_path, existing):
             text=True,
             env=env,
         )
-    # wait until training runs (skorch prints its epoch table on stdout)
-    lines = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
-    reader.start()
-    deadline = time.monotonic() + 300
-    while not any("epoch" in line for line in lines) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert any("epoch" in line for line in lines), lines
-    start = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
-    elapsed = time.monotonic() - start
+    try:
+        # wait until training runs (skorch prints its epoch table on stdout)
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+        reader.start()
+        deadline = time.monotonic() + 300
+        while not any("epoch" in ln for ln in lines) and time.monotonic() < deadline:
+            assert proc.poll() is None, stderr_file.read_text()  # ended early
+            time.sleep(0.1)
+        assert any("epoch" in line for line in lines), lines
+        start = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+        elapsed = time.monotonic() - start
+    finally:
+        if proc.poll() is None:  # the interrupt was ignored
+            proc.kill()
+            proc.wait()
     reader.join(timeout=10)
     stderr = stderr_file.read_text()
     stderr_file.unlink()
