@@ -21,17 +21,21 @@ from sklearn.base import BaseEstimator, _fit_context, clone
 from sklearn.utils._param_validation import HasMethods, InvalidParameterError
 from sklearn.utils.validation import check_is_fitted
 
+from . import geometry
 from ._angles import wrap_angle
+from ._structure import row_context
 from ._validation import (
     GROUND_TRUTH_FIELDS,
     STAMP,
     check_recording,
     column,
+    first_non_numeric,
     is_range_field,
     real_values,
     split_column,
 )
-from .exceptions import RecordingError, Seq2SeqPoseError
+from ._warnings import warn
+from .exceptions import DataWarning, RecordingError, Seq2SeqPoseError
 
 TARGET = "target"  # topic name of the targets inside the synchronized frame
 _NOT_INPUTS = ("encoders", "ground_truth", TARGET)
@@ -80,6 +84,10 @@ class PoseModel(BaseEstimator):
         The fitted ``pose`` estimator (with ``pose``).
     fit_seconds_ : dict of str to float
         Wall time of fitting each pipeline.
+    selected_ : str
+        With a ``pose`` estimator that chooses its method on the training
+        span (:class:`~seq2seq_pose.localization.PoseTracker`, the ``"best"``
+        preset of :func:`~seq2seq_pose.make_model`): what it chose.
 
     Examples
     --------
@@ -131,7 +139,7 @@ class PoseModel(BaseEstimator):
         self.inputs = inputs
 
     def _sync(self, topics):
-        from ._sync import SyncTopics
+        from .preprocessing._sync import SyncTopics
 
         sync = SyncTopics() if self.sync is None else clone(self.sync)
         return sync.set_params(topics=list(topics))
@@ -144,7 +152,7 @@ class PoseModel(BaseEstimator):
         """
         rec = check_recording(recording)
         if self.ground_truth == "encoders":
-            from ._kinematics import MecanumOdometry
+            from .odometry._kinematics import MecanumOdometry
 
             if "encoders" not in rec:
                 raise RecordingError(
@@ -158,7 +166,12 @@ class PoseModel(BaseEstimator):
                 f"ground_truth={self.ground_truth!r}: no such topic "
                 f"(topics present: {list(rec)})"
             )
+        from .io import pose_frame_of
+
         frame = rec[self.ground_truth]
+        if "yaw" not in frame.columns and {"x", "y"} <= set(frame.columns):
+            # An Odometry or PoseStamped topic: yaw from its quaternion.
+            return pose_frame_of(frame, f"topic {self.ground_truth!r}")
         missing = [f for f in GROUND_TRUTH_FIELDS if f not in frame.columns]
         if missing:
             raise RecordingError(
@@ -248,7 +261,9 @@ class PoseModel(BaseEstimator):
         self.sync_ = self._sync(self.inputs_).fit({t: rec[t] for t in self.inputs_})
         xy = targets[["x", "y"]].to_numpy()
         yaw_degrees = np.degrees(targets["yaw"].to_numpy())
-        if self.pose is not None:
+        if _from_start(self.pose):  # motion-based: radians, integrated in predict
+            jobs = {"pose": (self.pose, targets[list(GROUND_TRUTH_FIELDS)].to_numpy())}
+        elif self.pose is not None:
             jobs = {"pose": (self.pose, np.column_stack([xy, yaw_degrees]))}
         else:
             jobs = {
@@ -267,11 +282,17 @@ class PoseModel(BaseEstimator):
                 with _name_bad_inputs(frame):
                     setattr(self, f"{name}_", clone(estimator).fit(frame, target))
                 self.fit_seconds_[name] = time.perf_counter() - start
-        except KeyboardInterrupt:
-            from ._net import forget_fit
-
-            forget_fit(self)  # a half-fitted PoseModel must not pass as fitted
+        except KeyboardInterrupt:  # a half-fitted PoseModel must not pass as fitted
+            fitted = [
+                k for k in vars(self) if k.endswith("_") and not k.startswith("_")
+            ]
+            for key in fitted:
+                delattr(self, key)
             raise
+        # What a self-selecting estimator chose (PoseTracker), for reports.
+        self.__dict__.pop("selected_", None)
+        if hasattr(getattr(self, "pose_", None), "selected_"):
+            self.selected_ = self.pose_.selected_
         return self
 
     @property
@@ -338,10 +359,24 @@ class PoseModel(BaseEstimator):
             )
         rec = check_recording(X, require=self.inputs_)
         topics = {t: rec[t] for t in self.inputs_}
+        if _from_start(getattr(self, "pose_", None)):
+            # Integrated motion carries its state (the pose, the matcher's
+            # map) from row to row: one pass, from the known start pose.
+            frame = self.sync_.transform(topics)
+            start = self.start_pose(rec, frame[STAMP].iloc[0])
+            poses = self.pose_.predict(frame, start=start)
+            return pd.DataFrame(
+                {
+                    STAMP: frame[STAMP].to_numpy(),
+                    "x": poses[:, 0],
+                    "y": poses[:, 1],
+                    "yaw": wrap_angle(poses[:, 2]),
+                }
+            )
         if chunk_size is None:
             return self.predict_frame(self.sync_.transform(topics))
         # Both pipelines read the same rows: the wider context serves both.
-        contexts = [_row_context(est) for est in self.estimators_.values()]
+        contexts = [row_context(est) for est in self.estimators_.values()]
         left, right = (max(c) for c in zip(*contexts))
         frames = _progress(
             self._synced_chunks(topics, int(chunk_size)),
@@ -351,6 +386,36 @@ class PoseModel(BaseEstimator):
         with _each_warning_once():
             poses = list(self._predict_stream(frames, left, right))
         return pd.concat(poses, ignore_index=True)
+
+    def start_pose(self, recording, stamp: float):
+        """The pose at ``stamp`` from the recording's ground truth, or None.
+
+        The ground-truth pose nearest ``stamp`` (a test recording may hold
+        only its first pose), moved to ``stamp`` along the odometry when the
+        two differ. None, with a :class:`DataWarning`, when the recording has
+        no ground truth: the poses are then in the odometry's frame.
+        """
+        try:
+            truth = self.targets(recording)
+        except RecordingError:
+            warn(
+                f"PoseModel.predict: no {self.ground_truth!r} pose in the "
+                "recording to start from; the poses start at the odometry's "
+                "pose and are in its frame",
+                DataWarning,
+            )
+            return None
+        stamps = truth[STAMP].to_numpy(np.float64)
+        k = int(np.argmin(np.abs(stamps - stamp)))
+        start = truth[list(GROUND_TRUTH_FIELDS)].to_numpy(np.float64)[k]
+        odometry = getattr(self.pose_, "odometry", None)
+        if stamps[k] == stamp or odometry not in recording:
+            return start
+        from .localization import odometry_between
+
+        return geometry.compose(
+            start, odometry_between(recording[odometry], stamps[k], stamp)
+        )
 
     def _synced_chunks(self, topics: dict, chunk_size: int):
         """Synchronized frames of consecutive blocks of ``chunk_size`` reference rows.
@@ -412,35 +477,9 @@ class PoseModel(BaseEstimator):
         return tags
 
 
-def _row_context(estimator) -> tuple[int, int]:
-    """Rows before and after a row that its prediction depends on.
-
-    Summed along a pipeline: network windows (``window`` rows of history) and
-    the median/slope filters (centred, or trailing when ``causal``); other
-    steps work row by row.
-    """
-    from sklearn.pipeline import Pipeline
-
-    from ._filters import MedianSlopeFilter
-
-    if isinstance(estimator, Pipeline):
-        contexts = [_row_context(step) for _, step in estimator.steps]
-        return sum(c[0] for c in contexts), sum(c[1] for c in contexts)
-    left, right = 0, 0
-    if isinstance(estimator, MedianSlopeFilter):
-        median, slope = estimator.median_window, estimator.slope_window
-        if estimator.causal:
-            left = (median - 1) + (slope - 1) + 1
-        else:
-            left, right = median // 2 + slope // 2 + 1, median // 2 + slope // 2
-    window = getattr(estimator, "window", None)
-    if isinstance(window, Integral):
-        left += int(window) - 1
-    inner = getattr(estimator, "estimator_", None)
-    if inner is not None:
-        inner_left, inner_right = _row_context(inner)
-        left, right = left + inner_left, right + inner_right
-    return left, right
+def _from_start(estimator) -> bool:
+    """Whether ``estimator`` integrates motion from a start pose (radians)."""
+    return bool(getattr(estimator, "predicts_from_start", False))
 
 
 @contextmanager
@@ -463,8 +502,7 @@ def _name_bad_inputs(frame: pd.DataFrame):
         for name in frame.columns:
             values = frame[name]
             if values.dtype.kind not in "biuf":
-                numeric = pd.to_numeric(values, errors="coerce")
-                if (numeric.isna() & values.notna()).any():
+                if first_non_numeric(values) is not None:
                     culprits.append(f"{name!r} (text)")
                 continue
             laser = is_range_field(split_column(str(name))[1])

@@ -33,10 +33,12 @@ from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
 from ._angles import wrap_angle
-from ._filters import MedianSlopeFilter
 from ._relative import OdometryRelative
+from ._structure import row_context
 from ._validation import LASER_ATTRS
+from ._warnings import external_stacklevel
 from .exceptions import ConfigError, DataWarning, RecordingError
+from .filters._median_slope import MedianSlopeFilter
 
 
 def _split(estimator) -> tuple[Pipeline | None, object]:
@@ -71,14 +73,10 @@ class _Branch:
         self.pre, final = _split(estimator)
         self.filter = final if isinstance(final, MedianSlopeFilter) else None
         self.net = final.estimator_ if self.filter is not None else final
-        self.window = int(getattr(self.net, "window", 1))
-        if self.filter is None:
-            self.n_raw = 1
-        else:
-            # The last causal output reads median_window + slope_window - 1 raw
-            # rows; one more for the spike flag of the first row of its slope
-            # window (slope_mean="inliers"), which needs the row before it.
-            self.n_raw = self.filter.median_window + self.filter.slope_window
+        # Feature rows the network reads (its row and the history before it),
+        # and raw predictions the causal filter reads for the newest row.
+        self.window = row_context(self.net)[0] + 1
+        self.n_raw = 1 if self.filter is None else self.filter.filter_reach()[0] + 1
         self.required = max(self.window, self.n_raw)
         length = self.required if history is None else history
         self.features: deque = deque(maxlen=self.window)
@@ -355,7 +353,7 @@ class StreamingPoseEstimator:
                 f"stamp {stamp} not after its last one ({last[0]}); "
                 f"{self.n_dropped_[topic]} dropped on this topic so far",
                 DataWarning,
-                stacklevel=2,
+                stacklevel=external_stacklevel(),
             )
             return None
         self._latest[topic] = (stamp, values)
@@ -403,7 +401,7 @@ class StreamingPoseEstimator:
                     "warnings of the pipelines are only counted, in "
                     "n_data_warnings_)",
                     DataWarning,
-                    stacklevel=4,
+                    stacklevel=external_stacklevel(),
                 )
 
     def _row(self, stamp: float) -> pd.DataFrame:

@@ -1,4 +1,5 @@
-"""The data model: names of topics and fields, and the checks every stage uses.
+"""The data model: names of topics and fields, the frame constructors, and the
+checks every stage uses.
 
 A *recording* is a ``dict[str, pandas.DataFrame]`` (topic name -> frame). Every
 frame has a float64 column ``stamp`` (seconds, strictly increasing once
@@ -9,17 +10,25 @@ Stamp policy (applied by :func:`check_topic_frame`): non-finite stamps are an
 error; out-of-order stamps are sorted (stable) and exact duplicates dropped,
 keeping the first message, each with a :class:`~seq2seq_pose.DataWarning`
 that counts them.
+
+Units: angles are radians in recordings, synchronized frames and poses.
+
+The constructors (:func:`laser_frame`, :func:`odom_frame`,
+:func:`planar_odom_frame`, :func:`pose_frame`, :func:`encoder_frame`) build
+the frames of each message layout from plain arrays; the readers, the
+simulator and the tests build frames through them.
 """
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterable, Mapping
 
 import numpy as np
 import pandas as pd
 
-from .exceptions import DataWarning, RecordingError
+from ._angles import yaw_to_quat
+from ._warnings import warn
+from .exceptions import DataWarning, ReaderError, RecordingError
 
 STAMP = "stamp"
 ODOM_FIELDS = ("x", "y", "qx", "qy", "qz", "qw", "vx", "vy", "wz")
@@ -221,20 +230,18 @@ def check_topic_frame(frame, topic: str) -> pd.DataFrame:
     if np.any(np.diff(stamps) < 0):
         order = np.argsort(stamps, kind="stable")
         n_back = int(np.sum(np.diff(stamps) < 0))
-        warnings.warn(
+        warn(
             f"topic {topic!r}: stamps go backwards at {n_back} place(s); "
             "messages sorted by stamp",
             DataWarning,
-            stacklevel=3,
         )
         stamps = stamps[order]
     duplicated = np.concatenate([[False], np.diff(stamps) == 0])
     if duplicated.any():
-        warnings.warn(
+        warn(
             f"topic {topic!r}: {int(duplicated.sum())} duplicated stamp(s); "
             "kept the first message of each",
             DataWarning,
-            stacklevel=3,
         )
     if not (changed or order is not None or duplicated.any()):
         return frame
@@ -306,3 +313,96 @@ def laser_geometry(frame: pd.DataFrame, topic: str) -> dict:
             except (TypeError, ValueError):
                 geometry[key] = frame.attrs[key]
     return geometry
+
+
+def first_non_numeric(values) -> tuple | None:
+    """``(column, row, value)`` of the first entry of a 1D or 2D array-like
+    that is no number (text such as ``"far"``; numeric text passes), or None."""
+    frame = pd.DataFrame(values) if np.ndim(values) <= 2 else None
+    if frame is None:
+        return None
+    for column in frame.columns:
+        entries = frame[column]
+        if entries.dtype.kind in "biufc":
+            continue
+        numeric = pd.to_numeric(entries, errors="coerce")
+        bad = np.flatnonzero(numeric.isna().to_numpy() & entries.notna().to_numpy())
+        if bad.size:
+            return column, int(bad[0]), entries.iloc[bad[0]]
+    return None
+
+
+# --------------------------------------------------------------------------
+# frame constructors
+# --------------------------------------------------------------------------
+def _frame(stamps, values, fields) -> pd.DataFrame:
+    """One float64 frame ``stamp, *fields`` built from a single 2D block."""
+    stamps = np.asarray(stamps, np.float64)
+    values = np.asarray(values, np.float64).reshape(len(stamps), len(fields))
+    data = np.empty((len(stamps), len(fields) + 1))
+    data[:, 0] = stamps
+    data[:, 1:] = values
+    return pd.DataFrame(data, columns=[STAMP, *fields])
+
+
+def laser_frame(stamps, ranges, geometry: Mapping[str, float]) -> pd.DataFrame:
+    """Laser frame: ``stamp, range_0000 ...`` with ``geometry`` in ``attrs``.
+
+    Parameters
+    ----------
+    stamps : array-like of shape (n,)
+    ranges : array-like of shape (n, n_beams)
+    geometry : mapping
+        ``angle_min, angle_increment, range_min, range_max`` (floats).
+    """
+    bad = {k: geometry[k] for k in LASER_ATTRS if not np.isfinite(geometry[k])}
+    if bad:  # NaN geometry would make every beam angle NaN downstream
+        name, value = next(iter(bad.items()))
+        raise ReaderError(
+            f"laser geometry {name} = {float(value)} is not finite "
+            f"({len(bad)} of {', '.join(LASER_ATTRS)})"
+        )
+    ranges = np.asarray(ranges)
+    n_beams = ranges.shape[1] if ranges.ndim == 2 else 0
+    frame = _frame(stamps, ranges, [range_field(i) for i in range(n_beams)])
+    frame.attrs.update({k: float(geometry[k]) for k in LASER_ATTRS})
+    return frame
+
+
+def odom_frame(stamps, values) -> pd.DataFrame:
+    """Odometry frame ``stamp, x, y, qx, qy, qz, qw, vx, vy, wz``."""
+    return _frame(stamps, values, ODOM_FIELDS)
+
+
+def planar_odom_frame(stamps, x, y, yaw, vx=0.0, vy=0.0, wz=0.0) -> pd.DataFrame:
+    """Odometry frame of planar poses (yaw -> quaternion about z)."""
+    n = len(stamps)
+    qx, qy, qz, qw = yaw_to_quat(np.asarray(yaw, np.float64))
+    columns = [x, y, qx, qy, qz, qw, vx, vy, wz]
+    return odom_frame(stamps, np.column_stack([np.broadcast_to(c, n) for c in columns]))
+
+
+def pose_frame(stamps, values) -> pd.DataFrame:
+    """Planar pose frame ``stamp, x, y, yaw`` (the ground-truth layout)."""
+    return _frame(stamps, values, GROUND_TRUTH_FIELDS)
+
+
+def encoder_frame(stamps, ticks) -> pd.DataFrame:
+    """Encoder frame ``stamp, ticks_1 ... ticks_4`` (cumulative counts)."""
+    return _frame(stamps, ticks, ENCODER_FIELDS)
+
+
+def frame_layout(frame: pd.DataFrame) -> str | None:
+    """Which message layout a topic frame has: ``"laser"``, ``"odom"``,
+    ``"encoders"``, ``"pose"`` or ``None``."""
+    fields = [str(c) for c in frame.columns if c != STAMP]
+    if fields and fields == [range_field(i) for i in range(len(fields))]:
+        return "laser"
+    for layout, expected in (
+        ("odom", ODOM_FIELDS),
+        ("encoders", ENCODER_FIELDS),
+        ("pose", GROUND_TRUTH_FIELDS),
+    ):
+        if sorted(fields) == sorted(expected):
+            return layout
+    return None

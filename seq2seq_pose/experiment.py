@@ -3,25 +3,46 @@
 :func:`run_experiment` is what ``seq2seq-pose demo`` runs: it fits
 :class:`~seq2seq_pose.PoseModel` on a training run, predicts a test run, and
 scores every filter stage against the targets (and, on simulated data,
-against the true pose too). :func:`write_report` turns the result into a
-Markdown report with the figures of thesis chapter 4.
+against the true pose too); :func:`~seq2seq_pose.report.write_report` turns
+the result into a Markdown report with the figures of thesis chapter 4.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from . import metrics
+from ._angles import quat_to_yaw
 from ._model import PoseModel
 from ._relative import OdometryRelative
-from ._sync import SyncTopics
 from ._validation import STAMP
+from .datasets._intel import intel_model_settings
 from .exceptions import ConfigError
+from .geometry import increments, integrate
+from .metrics import poses_at
+from .pipelines import network_prefixes, predict_stages
+from .preprocessing._sync import SyncTopics
+
+# The report and the pipeline helpers moved to the rooms of what they serve;
+# their names stay importable from here for code written against the earlier
+# layout, but are documented (and should be imported) where they live now.
+from .report import format_table, write_report  # noqa: E402, F401
+
+pipeline_stages = predict_stages
+__all__ = [
+    "DATASETS",
+    "ExperimentResult",
+    "THESIS_RMSE",
+    "make_demo_model",
+    "make_joint_pipeline",
+    "odometry_baseline",
+    "run_experiment",
+    "run_optiodom",
+]
 
 # Thesis section 4.2 and 4.3.1: RMSE after median and slope filtering, and the
 # training times on the thesis machine.
@@ -29,6 +50,9 @@ THESIS_RMSE = {"x": 0.31688, "y": 0.28260}
 THESIS_TRAINING_HOURS = {"orientation": 1.0, "position": 2.5}
 DATASETS = ("sim", "intel", "optiodom")
 STAGES = ("raw", "median", "filtered")
+# What --fast changes (see run_experiment): run lengths (s) and epochs.
+FAST_DURATIONS = (150.0, 60.0)
+FAST_EPOCHS = {"orientation": 10, "position": 4}
 
 
 @dataclass
@@ -39,8 +63,11 @@ class ExperimentResult:
     ----------
     dataset : str
     table : pandas.DataFrame
-        One row per metric and reference: ``raw``, ``median``, ``filtered``
-        and the thesis's figure where it has one.
+        One row per metric and reference: the networks' ``raw``, ``median``,
+        ``filtered``; ``odometry``, the raw wheel odometry of the test run
+        (its increments composed from the reference's first pose: the
+        baseline the networks should beat); and the thesis's figure where it
+        has one.
     stamps : ndarray of shape (n,)
         Test stamps.
     truth : dict of str to pandas.DataFrame
@@ -53,6 +80,15 @@ class ExperimentResult:
         Seconds for data, each fit and prediction.
     room : Room or None
         The map to draw the trajectory on.
+    method : str
+        What was fitted: ``"thesis"``, ``"relative"``, ``"joint"`` (the demo's
+        networks) or ``"model"`` (one passed to :func:`run_experiment`).
+    fast : bool
+        Whether it ran with ``fast``.
+    smoke_test : str
+        With ``fast``, the line that says the run is a smoke test (few epochs,
+        short runs: not the thesis's figures), which the report and the
+        command line print; empty otherwise.
     """
 
     dataset: str
@@ -63,36 +99,36 @@ class ExperimentResult:
     xy_stages: dict = field(repr=False)
     timings: dict
     room: object = field(default=None, repr=False)
+    method: str = "thesis"
+    fast: bool = False
+    smoke_test: str = ""
 
 
-def pipeline_stages(pipeline, X) -> dict[str, np.ndarray]:
-    """Predictions of a pipeline ending in a MedianSlopeFilter, per stage.
-
-    Estimators with their own ``predict_stages`` (a MedianSlopeFilter, an
-    :class:`~seq2seq_pose.OdometryRelative`) are asked directly.
-    """
-    if hasattr(pipeline, "predict_stages"):
-        return pipeline.predict_stages(X)
-    final = pipeline[-1]
-    return final.predict_stages(pipeline[:-1].transform(X))
-
-
-def network_prefixes(model: PoseModel) -> list[str]:
-    """``set_params`` prefixes of the networks of ``model``'s pipelines, e.g.
-    ``"position__model__estimator__"`` (one level deeper inside an
-    :class:`~seq2seq_pose.OdometryRelative`)."""
-    names = ("pose",) if model.pose is not None else ("orientation", "position")
-    prefixes = []
-    for name in names:
-        wrapped = isinstance(getattr(model, name), OdometryRelative)
-        prefixes.append(f"{name}__{'estimator__' if wrapped else ''}model__estimator__")
-    return prefixes
+def _smoke_test(dataset: str, method: str, durations) -> str:
+    """The line that says a ``fast`` run is a smoke test."""
+    epochs = ""
+    if method in ("thesis", "relative"):
+        epochs = (
+            f", {FAST_EPOCHS['orientation']} orientation and "
+            f"{FAST_EPOCHS['position']} position epochs"
+        )
+    if dataset == "sim":
+        train, test = durations or FAST_DURATIONS
+        runs = f"simulated runs of {train:g} s and {test:g} s"
+    else:
+        runs = "the whole Intel recording"
+    return (
+        f"Smoke test (--fast): {runs}{epochs}. It checks that the pipeline "
+        "runs end to end; with so little training the networks barely learn, "
+        "so these are not the thesis's figures (run the demo without --fast "
+        "for the thesis-size experiment)."
+    )
 
 
 def _sim_data(fast: bool, seed: int, durations=None):
     from .datasets import make_monarch_run, thesis_room
 
-    duration = durations or ((150.0, 60.0) if fast else (600.0, 600.0))
+    duration = durations or (FAST_DURATIONS if fast else (600.0, 600.0))
     train = make_monarch_run(duration[0], "train", random_state=seed)
     test = make_monarch_run(duration[1], "test", random_state=seed + 1)
     return train, test, thesis_room().in_start_frame()
@@ -110,8 +146,8 @@ def _epochs(fast: bool) -> tuple[dict, dict]:
     if not fast:
         return {}, {}
     return (
-        {"model__estimator__max_epochs": 10},
-        {"model__estimator__max_epochs": 4},
+        {"model__estimator__max_epochs": FAST_EPOCHS["orientation"]},
+        {"model__estimator__max_epochs": FAST_EPOCHS["position"]},
     )
 
 
@@ -171,48 +207,68 @@ def _thesis_model(dataset: str, fast: bool) -> PoseModel:
             ground_truth="encoders",
         )
     if dataset == "intel":
-        # One 180-beam laser at 5 Hz, positions within +-20 m: all beams are
-        # kept (every 2nd), and the target words cover 30 m at 1 cm.
-        features = ["scan.range_*", "odom.x", "odom.y", "odom.yaw", "stamp"]
-        common = {"decimate__steps": {"scan": 2}, "select__features": features}
+        settings = intel_model_settings()
+        common = settings["pipelines"]
         return PoseModel(
-            sync=SyncTopics(reference="scan", method="nearest"),
+            sync=SyncTopics(**settings["sync"]),
             orientation=make_orientation_pipeline(**common, **orientation_params),
             position=make_position_pipeline(
-                **common,
-                **position_params,
-                model__estimator__target_clip=3000,
+                **common, **position_params, **settings["position"]
             ),
-            ground_truth="ground_truth",
-            inputs=["scan", "odom"],
+            ground_truth=settings["ground_truth"],
+            inputs=settings["inputs"],
         )
     raise ConfigError(f"dataset must be one of {', '.join(DATASETS)}, got {dataset!r}")
 
 
-def _score(table_rows, name: str, truth: pd.DataFrame, yaw_stages, xy_stages):
+def odometry_baseline(X: pd.DataFrame, start) -> np.ndarray | None:
+    """The raw wheel odometry of the synchronized rows ``X`` as ``(n, 3)``
+    poses ``x, y, yaw`` (radians): its increments composed from ``start``
+    (the reference's pose at the first row, so that both share a frame);
+    None where ``X`` has no ``odom`` pose."""
+    if not {"odom.x", "odom.y"} <= set(X.columns) or not len(X):
+        return None
+    quaternion = [f"odom.{c}" for c in ("qx", "qy", "qz", "qw")]
+    if set(quaternion) <= set(X.columns):
+        yaw = quat_to_yaw(*(X[c].to_numpy(np.float64) for c in quaternion))
+    elif "odom.yaw" in X.columns:
+        yaw = X["odom.yaw"].to_numpy(np.float64)
+    else:
+        return None
+    poses = np.column_stack(
+        [X["odom.x"].to_numpy(np.float64), X["odom.y"].to_numpy(np.float64), yaw]
+    )
+    return integrate(np.asarray(start, np.float64), increments(poses))
+
+
+def _score(
+    table_rows, name: str, truth: pd.DataFrame, yaw_stages, xy_stages, odometry=None
+):
     xy_true = truth[["x", "y"]].to_numpy()
     yaw_true = np.degrees(truth["yaw"].to_numpy())
+    stages = {s: (yaw_stages[s], xy_stages[s]) for s in STAGES}
+    if odometry is not None:
+        stages["odometry"] = (np.degrees(odometry[:, 2]), odometry[:, :2])
 
-    def row(metric, values, thesis=np.nan):
+    def row(metric, score, thesis=np.nan):
+        values = {s: score(*v) for s, v in stages.items()}
+        values.setdefault("odometry", np.nan)
         table_rows.append(
             {"metric": metric, "reference": name, **values, "thesis": thesis}
         )
 
     row(
         "yaw RMSE (deg, wrapped)",
-        {s: metrics.yaw_rmse(yaw_true, yaw_stages[s], degrees=True) for s in STAGES},
+        lambda yaw, xy: metrics.yaw_rmse(yaw_true, yaw, degrees=True),
     )
-    row(
-        "yaw RMSE (deg, plain)",
-        {s: metrics.rmse(yaw_true, yaw_stages[s]) for s in STAGES},
-    )
+    row("yaw RMSE (deg, plain)", lambda yaw, xy: metrics.rmse(yaw_true, yaw))
     for i, axis in enumerate("xy"):
         row(
             f"{axis} RMSE (m)",
-            {s: metrics.rmse(xy_true[:, i], xy_stages[s][:, i]) for s in STAGES},
+            lambda yaw, xy, i=i: metrics.rmse(xy_true[:, i], xy[:, i]),
             THESIS_RMSE[axis],
         )
-    row("ATE (m)", {s: metrics.ate(xy_true, xy_stages[s]).rmse for s in STAGES})
+    row("ATE (m)", lambda yaw, xy: metrics.ate(xy_true, xy).rmse)
 
 
 def run_experiment(
@@ -238,7 +294,9 @@ def run_experiment(
         ``"optiodom"``: wheel-odometry calibration on OptiOdom (see
         :func:`run_optiodom`).
     fast : bool, default=False
-        Shorter runs and fewer epochs (about 2 minutes on 2 cores).
+        A smoke test: shorter runs (150 s and 60 s) and fewer epochs (10 and
+        4), about 30 s on 2 cores; the networks barely learn, so the figures
+        are not the thesis's.
     seed : int, default=0
         Seeds the simulated runs and the networks.
     verbose : int, default=0
@@ -259,6 +317,8 @@ def run_experiment(
     Returns
     -------
     result : ExperimentResult
+        Its table has the raw wheel odometry's figures beside the networks'
+        (column ``odometry``).
     """
     if dataset == "optiodom":
         return run_optiodom()
@@ -275,6 +335,9 @@ def run_experiment(
     timings["data"] = time.perf_counter() - start
     if model is None:
         model = make_demo_model(dataset, fast, relative, joint)
+        method = "joint" if joint else "relative" if relative else "thesis"
+    else:
+        method = "model"
     for prefix in network_prefixes(model):
         model.set_params(**{f"{prefix}random_state": seed, f"{prefix}verbose": verbose})
     X_test, truth = model.synchronize(test)
@@ -282,19 +345,22 @@ def run_experiment(
     timings.update({f"fit {k}": v for k, v in model.fit_seconds_.items()})
     start = time.perf_counter()
     if model.pose is not None:
-        stages = pipeline_stages(model.pose_, X_test)
+        stages = predict_stages(model.pose_, X_test)
         yaw_stages = {k: v[:, 2] for k, v in stages.items()}
         xy_stages = {k: v[:, :2] for k, v in stages.items()}
     else:
-        yaw_stages = pipeline_stages(model.orientation_, X_test)
-        xy_stages = pipeline_stages(model.position_, X_test)
+        yaw_stages = predict_stages(model.orientation_, X_test)
+        xy_stages = predict_stages(model.position_, X_test)
     timings["predict"] = time.perf_counter() - start
+    start = time.perf_counter()
+    odometry = odometry_baseline(X_test, truth[["x", "y", "yaw"]].to_numpy()[0])
+    timings["odometry"] = time.perf_counter() - start
     truths = {"target": truth}
     if dataset == "sim" and model.ground_truth != "ground_truth":
         truths["true pose"] = poses_at(X_test[STAMP].to_numpy(), test["ground_truth"])
     rows = []
     for name, reference in truths.items():
-        _score(rows, name, reference, yaw_stages, xy_stages)
+        _score(rows, name, reference, yaw_stages, xy_stages, odometry)
     return ExperimentResult(
         dataset=dataset,
         table=pd.DataFrame(rows),
@@ -304,23 +370,10 @@ def run_experiment(
         xy_stages=xy_stages,
         timings=timings,
         room=room,
+        method=method,
+        fast=fast,
+        smoke_test=_smoke_test(dataset, method, durations) if fast else "",
     )
-
-
-def poses_at(stamps: np.ndarray, poses: pd.DataFrame) -> pd.DataFrame:
-    """``poses`` (``stamp, x, y, yaw``) at ``stamps``, nearest message first.
-
-    Examples
-    --------
-    >>> poses = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0],
-    ...                       "y": [0.0, 0.0], "yaw": [0.0, 0.5]})
-    >>> poses_at(np.array([0.9]), poses).to_numpy().tolist()
-    [[1.0, 0.0, 0.5]]
-    """
-    frame = SyncTopics(reference="ref", method="nearest").fit_transform(
-        {"ref": pd.DataFrame({STAMP: stamps}), "pose": poses}
-    )
-    return frame[["pose.x", "pose.y", "pose.yaw"]].set_axis(["x", "y", "yaw"], axis=1)
 
 
 def run_optiodom():
@@ -335,9 +388,9 @@ def run_optiodom():
     result : ExperimentResult
         ``table`` has one row per held-out run and the mean.
     """
-    from ._calibration import calibrate_odometry
-    from ._kinematics import MecanumOdometry
     from .datasets import load_optiodom_square
+    from .odometry._calibration import calibrate_odometry
+    from .odometry._kinematics import MecanumOdometry
 
     start = time.perf_counter()
     data = load_optiodom_square()
@@ -372,126 +425,3 @@ def run_optiodom():
         xy_stages={},
         timings={"total": time.perf_counter() - start},
     )
-
-
-def format_table(table: pd.DataFrame, digits: int = 3) -> str:
-    """A Markdown table of ``table`` (no extra dependency)."""
-
-    def cell(v):
-        if isinstance(v, float | np.floating):
-            return "" if np.isnan(v) else f"{v:.{digits}f}"
-        return str(v)
-
-    header = "| " + " | ".join(map(str, table.columns)) + " |"
-    rule = "|" + "|".join("---" for _ in table.columns) + "|"
-    body = [
-        "| " + " | ".join(cell(v) for v in row) + " |"
-        for row in table.itertuples(index=False)
-    ]
-    return "\n".join([header, rule, *body])
-
-
-REPORT_FILES = (
-    "report.md",
-    "yaw.png",
-    "x.png",
-    "y.png",
-    "error.png",
-    "trajectory.png",
-)
-
-
-def check_report_folder(out, *, overwrite: bool = False) -> Path:
-    """``out`` as a Path once :func:`write_report` may write there:
-    ``FileExistsError`` if it holds a report and ``overwrite`` is False."""
-    from ._atomic import check_target
-
-    out = Path(out)
-    for name in REPORT_FILES:
-        check_target(out / name, overwrite=overwrite, owner="write_report")
-    return out
-
-
-def write_report(result: ExperimentResult, out, *, overwrite: bool = False) -> Path:
-    """Write ``report.md`` and its figures into the folder ``out``.
-
-    Each file is written atomically (a failure leaves the old file, or
-    nothing), ``report.md`` last.
-
-    Parameters
-    ----------
-    result : ExperimentResult
-    out : str or path-like
-        The folder (created if missing).
-    overwrite : bool, default=False
-        Replace the files of an earlier report; without it, a folder that
-        holds one raises ``FileExistsError`` before anything is written.
-
-    Returns
-    -------
-    path : pathlib.Path
-        The report file.
-    """
-    from ._atomic import atomic_write, write_text
-    from .plotting import plot_axis, plot_error, plot_trajectory
-
-    out = check_report_folder(out, overwrite=overwrite)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = [
-        f"# seq2seq_pose demo: {result.dataset}",
-        "",
-        format_table(result.table),
-        "",
-    ]
-    lines += [
-        "Timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items()),
-        "",
-    ]
-    if result.xy_stages:
-        truth = result.truth["target"]
-        axes = {
-            "yaw": (np.degrees(truth["yaw"]), result.yaw_stages, "deg"),
-            "x": (truth["x"], {s: v[:, 0] for s, v in result.xy_stages.items()}, "m"),
-            "y": (truth["y"], {s: v[:, 1] for s, v in result.xy_stages.items()}, "m"),
-        }
-        figures = {
-            f"{name}.png": plot_axis(result.stamps, true, stages, name=name, unit=unit)
-            for name, (true, stages, unit) in axes.items()
-        }
-        figures |= {
-            "error.png": plot_error(
-                result.stamps,
-                {
-                    s: metrics.euclidean_error(truth[["x", "y"]].to_numpy(), v)
-                    for s, v in result.xy_stages.items()
-                },
-            ),
-            "trajectory.png": plot_trajectory(
-                # on simulated data, the collision-free true path under both
-                result.truth.get("true pose", truth)[["x", "y"]].to_numpy(),
-                {
-                    **(
-                        {"training target": truth[["x", "y"]].to_numpy()}
-                        if "true pose" in result.truth
-                        else {}
-                    ),
-                    "filtered": result.xy_stages["filtered"],
-                },
-                room=result.room,
-            ),
-        }
-        import matplotlib.pyplot as plt
-
-        try:
-            for name, fig in figures.items():
-                with atomic_write(
-                    out / name, "wb", overwrite=overwrite, owner="write_report"
-                ) as fh:
-                    fig.savefig(fh, format="png", dpi=110)
-                lines += [f"![{name[:-4]}]({name})", ""]
-        finally:
-            for fig in figures.values():
-                plt.close(fig)
-    path = out / "report.md"
-    write_text(path, "\n".join(lines), overwrite=overwrite, owner="write_report")
-    return path

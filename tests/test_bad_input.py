@@ -3093,7 +3093,7 @@ def test_interrupted_writes_keep_the_old_file_or_the_new(
     from unittest import mock
 
     from seq2seq_pose import _atomic, load_model, save_model
-    from seq2seq_pose.experiment import write_report
+    from seq2seq_pose.report import write_report
 
     fail_at, exc = fault
     folder = fresh(workdir, "_writes")
@@ -3146,7 +3146,17 @@ def _report_result():
     values = dict.fromkeys(fields)
     values.update(
         dataset="sim",
-        table=pd.DataFrame({"metric": ["x RMSE (m)"], "value": [0.5]}),
+        table=pd.DataFrame(
+            {
+                "metric": ["x RMSE (m)"],
+                "reference": ["target"],
+                "raw": [0.5],
+                "median": [0.4],
+                "filtered": [0.3],
+                "odometry": [np.nan],
+                "thesis": [np.nan],
+            }
+        ),
         timings={"fit": 1.0},
         xy_stages={},
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from .. import geometry
 from .._angles import quat_to_yaw, wrap_angle
 from .._validation import QUAT_FIELDS, STAMP, check_topic_frame, require_columns
 from ..exceptions import RecordingError
@@ -31,21 +32,65 @@ def _planar(frame, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return frame[STAMP].to_numpy(np.float64), xy, yaw
 
 
+def pose_frame_of(frame, name: str = "poses") -> pd.DataFrame:
+    """A frame of planar poses ``stamp, x, y, yaw`` from any pose-like frame.
+
+    Accepts what the toolkit produces and reads: a pose frame (``stamp, x, y,
+    yaw``, e.g. a ground-truth or ``PoseStamped`` topic, ``predict`` output,
+    :func:`read_tum`) or an ``Odometry`` frame (``x, y`` and the quaternion
+    ``qx, qy, qz, qw``, no ``yaw``): yaw comes from the quaternion (eq. 3.1).
+    Other columns are dropped.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        With ``stamp, x, y`` and ``yaw`` or ``qx, qy, qz, qw``.
+    name : str, default="poses"
+        Used in error messages (the topic or file).
+
+    Returns
+    -------
+    poses : pandas.DataFrame
+        Float64 ``stamp, x, y, yaw`` (yaw in radians, wrapped into (-pi, pi]),
+        stamps strictly increasing (the stamp policy of the data model).
+
+    Raises
+    ------
+    RecordingError
+        No ``stamp``, ``x`` or ``y``; neither ``yaw`` nor a full quaternion;
+        non-finite poses.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> odom = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0], "y": 0.0,
+    ...                      "qx": 0.0, "qy": 0.0, "qz": [0.0, 1.0],
+    ...                      "qw": [1.0, 0.0]})
+    >>> pose_frame_of(odom, "odom").round(4)
+       stamp    x    y     yaw
+    0    0.0  0.0  0.0  0.0000
+    1    1.0  1.0  0.0  3.1416
+    """
+    stamps, xy, yaw = _planar(frame, name)
+    return pose_frame(stamps, np.column_stack([xy, wrap_angle(yaw)]))
+
+
 def _relative(xy_a, yaw_a, xy_b, yaw_b):
-    """Pose b in the frame of pose a (yaw difference unwrapped)."""
-    d = xy_b - xy_a
-    c, s = np.cos(yaw_a), np.sin(yaw_a)
-    return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]]), (
-        yaw_b - yaw_a
+    """Pose b in the frame of pose a (yaw difference unwrapped, so that the
+    residual spread between anchors keeps whole turns)."""
+    rel = geometry.relative(
+        np.column_stack([xy_a, yaw_a]), np.column_stack([xy_b, yaw_b])
     )
+    return rel[:, :2], yaw_b - yaw_a
 
 
 def _compose(xy_a, yaw_a, d_xy, d_yaw):
-    """Pose a followed by the motion ``(d_xy, d_yaw)`` expressed in its frame."""
-    c, s = np.cos(yaw_a), np.sin(yaw_a)
-    x = xy_a[:, 0] + c * d_xy[:, 0] - s * d_xy[:, 1]
-    y = xy_a[:, 1] + s * d_xy[:, 0] + c * d_xy[:, 1]
-    return np.column_stack([x, y]), yaw_a + d_yaw
+    """Pose a followed by the motion ``(d_xy, d_yaw)`` expressed in its frame
+    (yaw unwrapped, as :func:`_relative`)."""
+    moved = geometry.compose(
+        np.column_stack([xy_a, yaw_a]), np.column_stack([d_xy, d_yaw])
+    )
+    return moved[:, :2], yaw_a + d_yaw
 
 
 def anchor_odometry(corrected, odometry, *, stamps=None) -> pd.DataFrame:

@@ -11,6 +11,9 @@ from sklearn.base import _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from .._warnings import external_stacklevel
+from ..exceptions import DataWarning, RecordingError
+from ..preprocessing._tokenizer import END_ID, N_SPECIAL, START_ID, UNK_ID, CmTokenizer
 from ._modules import ATTENTIONS, CELLS, Seq2SeqNet, SequenceCrossEntropy
 from ._net import (
     NeuralRegressor,
@@ -19,8 +22,6 @@ from ._net import (
     check_finite,
     name_non_numeric,
 )
-from ._tokenizer import END_ID, N_SPECIAL, START_ID, UNK_ID, CmTokenizer
-from .exceptions import DataWarning, RecordingError
 
 MAX_TOKEN_ID = 2**31
 
@@ -380,7 +381,7 @@ default="adam"
                 f"{tokenizer.n_clipped_.tolist()}; raise target_clip (e.g. 3000 "
                 "for ±30 m)",
                 DataWarning,
-                stacklevel=3,
+                stacklevel=external_stacklevel(),
             )
         self.target_tokenizer_ = tokenizer
         self.n_target_words_ = len(tokenizer.words_)

@@ -11,6 +11,8 @@ from sklearn.base import _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from .._validation import group_codes
+from .._warnings import external_stacklevel
 from ._modules import StackedLSTM
 from ._net import (
     NeuralRegressor,
@@ -22,7 +24,6 @@ from ._net import (
     refuse_bools,
     window_index,
 )
-from ._validation import group_codes
 
 
 class LSTMOrientationRegressor(NeuralRegressor):
@@ -211,7 +212,7 @@ default="adam"
                 "last LSTM layer of 1 unit the (sin, cos) outputs lie on a line "
                 "and cannot cover the circle; use e.g. hidden_sizes=(11, 5, 2)",
                 UserWarning,
-                stacklevel=2,
+                stacklevel=external_stacklevel(),
             )
         dataset = RowDataset(
             as_tensor(X, torch.float32),
@@ -225,6 +226,17 @@ default="adam"
         }
         self._fit_net(dataset, StackedLSTM, module_kwargs, torch.nn.MSELoss)
         return self
+
+    def row_context(self) -> tuple[int, int]:
+        """Rows before and after a row that its prediction depends on: the
+        ``window - 1`` rows of history of its window, none after.
+
+        Examples
+        --------
+        >>> LSTMOrientationRegressor(window=7).row_context()
+        (6, 0)
+        """
+        return int(self.window) - 1, 0
 
     def predict(self, X, groups=None):
         """Yaw in degrees of each row of ``X``, from its window.

@@ -118,15 +118,12 @@ measurements is followed rather than rejected.
 
 from __future__ import annotations
 
-import math
 import warnings
-from collections import deque
 from numbers import Integral, Real
 from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import nnls
 from scipy.stats import chi2
 from sklearn.base import BaseEstimator, _fit_context
 from sklearn.exceptions import NotFittedError
@@ -137,449 +134,25 @@ from sklearn.utils._param_validation import (
 )
 from sklearn.utils.validation import check_is_fitted
 
-from ._angles import angle_difference, wrap_angle
-from .exceptions import DataWarning, RecordingError
+from .. import geometry
+from .._warnings import external_stacklevel
+from ..exceptions import DataWarning, RecordingError
+from ..geometry import wrap_angle
+from ._ekf import _GATING_CODES, _backfill, _forward, _full, _Noise, _smooth, _start
+from ._noise import (
+    _EYE,
+    _MIN_STD,
+    _fit_correction,
+    _fit_variance,
+    _motion_regressors,
+    _pose_errors,
+    _process_variances,
+    _robust_std,
+)
 
-__all__ = ["FusionResult", "PoseFusion", "compose", "se2_increments"]
+__all__ = ["FusionResult", "PoseFusion"]
 
 _POSE_COLUMNS = ("x", "y", "yaw")
-# Smallest standard deviations used (m, rad): keeps the covariances invertible
-# when a fit finds no noise at all (perfect simulated data).
-_MIN_STD = 1e-6
-_MAD_TO_STD = 1.4826
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
-
-
-# --------------------------------------------------------------------------
-# SE(2) helpers
-# --------------------------------------------------------------------------
-_EYE = np.eye(3)
-# The odometry correction is fitted on increments over this many rows: per
-# row, timing jitter between the odometry and the reference is a large part
-# of each increment, and least squares on noisy regressors shrinks the
-# matrix towards zero (errors in variables); over 1 s (10 rows) it is small.
-_CORRECTION_SEGMENT = 10
-
-
-def se2_increments(poses: np.ndarray) -> np.ndarray:
-    """Body-frame motion between consecutive poses, ``inverse(p[k-1]) o p[k]``.
-
-    Parameters
-    ----------
-    poses : ndarray of shape (n, 3)
-        ``x, y, yaw`` (radians) in time order.
-
-    Returns
-    -------
-    ndarray of shape (n, 3)
-        ``dx`` (forward), ``dy`` (left), ``dyaw`` (wrapped) of each row; zero
-        for row 0.
-
-    Examples
-    --------
-    >>> p = np.array([[0.0, 0.0, np.pi / 2], [0.0, 1.0, np.pi]])
-    >>> se2_increments(p).round(6).tolist()
-    [[0.0, 0.0, 0.0], [1.0, 0.0, 1.570796]]
-    """
-    out = np.zeros_like(poses, dtype=np.float64)
-    prev, cur = poses[:-1], poses[1:]
-    c, s = np.cos(prev[:, 2]), np.sin(prev[:, 2])
-    dx, dy = (cur[:, :2] - prev[:, :2]).T
-    out[1:, 0] = c * dx + s * dy
-    out[1:, 1] = -s * dx + c * dy
-    out[1:, 2] = angle_difference(cur[:, 2], prev[:, 2])
-    return out
-
-
-def compose(start, increments) -> np.ndarray:
-    """Poses reached from ``start`` by composing body-frame ``increments``.
-
-    The inverse of :func:`se2_increments`: row ``k`` is
-    ``start o u_1 o ... o u_k`` (the increment of row 0 is ignored).
-
-    Examples
-    --------
-    >>> u = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, np.pi / 2], [1.0, 0.0, 0.0]])
-    >>> compose([0.0, 0.0, 0.0], u).round(6).tolist()
-    [[0.0, 0.0, 0.0], [1.0, 0.0, 1.570796], [1.0, 1.0, 1.570796]]
-    """
-    u = np.asarray(increments, dtype=np.float64)
-    start = np.asarray(start, dtype=np.float64)
-    yaw = start[2] + np.concatenate([[0.0], np.cumsum(u[1:, 2])])
-    # Each increment is applied at the heading reached before it.
-    c, s = np.cos(yaw[:-1]), np.sin(yaw[:-1])
-    step = np.column_stack([c * u[1:, 0] - s * u[1:, 1], s * u[1:, 0] + c * u[1:, 1]])
-    xy = start[:2] + np.vstack([np.zeros((1, 2)), np.cumsum(step, axis=0)])
-    return np.column_stack([xy, wrap_angle(yaw)])
-
-
-def _robust_std(errors: np.ndarray) -> np.ndarray:
-    """1.4826 x the median absolute deviation of each column (NaN ignored)."""
-    centre = np.nanmedian(errors, axis=0)
-    return _MAD_TO_STD * np.nanmedian(np.abs(errors - centre), axis=0)
-
-
-def _pose_errors(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """``estimate - truth`` per axis, yaw wrapped."""
-    err = estimate - truth
-    err[:, 2] = angle_difference(estimate[:, 2], truth[:, 2])
-    return err
-
-
-def _fit_correction(odom: np.ndarray, truth: np.ndarray, rows) -> np.ndarray:
-    """``M`` with ``truth increments ~ odometry increments @ M`` (least squares)."""
-    pairs = [
-        (
-            se2_increments(odom[idx[k::_CORRECTION_SEGMENT]])[1:],
-            se2_increments(truth[idx[k::_CORRECTION_SEGMENT]])[1:],
-        )
-        for idx in rows
-        for k in range(_CORRECTION_SEGMENT)  # every phase: all rows count
-    ]
-    u_odom = np.vstack([p[0] for p in pairs])
-    u_true = np.vstack([p[1] for p in pairs])
-    if len(u_odom) < 3:
-        return np.eye(3)
-    return np.linalg.lstsq(u_odom, u_true, rcond=None)[0]
-
-
-def _motion_regressors(u: np.ndarray) -> np.ndarray:
-    """Squared distance, squared turn and 1 per row: the noise model's terms."""
-    return np.column_stack([u[:, 0] ** 2 + u[:, 1] ** 2, u[:, 2] ** 2, np.ones(len(u))])
-
-
-def _fit_variance(terms: np.ndarray, sq_err: np.ndarray) -> np.ndarray:
-    """Non-negative coefficients of ``sq_err ~ terms``, refitted without outliers."""
-    scale = np.sqrt(np.mean(terms**2, axis=0))
-    scale[scale == 0] = 1.0  # the robot never turned, say: that term stays 0
-    coef, _ = nnls(terms / scale, sq_err)
-    # Beyond 5 standard deviations: a glitch of the truth, not odometry noise.
-    keep = sq_err <= 25.0 * np.maximum((terms / scale) @ coef, np.finfo(float).tiny)
-    if keep.sum() >= terms.shape[1]:
-        coef, _ = nnls(terms[keep] / scale, sq_err[keep])
-    return coef / scale
-
-
-def _process_variances(u: np.ndarray, odometry_std: np.ndarray) -> np.ndarray:
-    """Variances (n, 3) of the three body-frame increment errors of each row."""
-    variances = _motion_regressors(u) @ (odometry_std**2).T
-    return np.maximum(variances, _MIN_STD**2)
-
-
-# --------------------------------------------------------------------------
-# the recursion (one sequence); covariances as (p00, p01, p02, p11, p12, p22)
-# --------------------------------------------------------------------------
-_GATING_CODES = {None: 0, "reject": 1, "huber": 2}
-
-
-class _Pass(NamedTuple):
-    """Filter pass over one sequence, from row ``start`` on."""
-
-    x_filt: np.ndarray  # (m, 3)
-    p_filt: np.ndarray  # (m, 6)
-    # for the smoother only (None otherwise):
-    x_pred: np.ndarray | None  # (m, 3) prediction into each row
-    p_pred: np.ndarray | None  # (m, 6)
-    ab: np.ndarray | None  # (m, 2) Jacobian entries F[0, 2], F[1, 2] into each row
-    outlier: np.ndarray  # (m, 2) bool
-    reset: np.ndarray  # (m, 2) bool
-    nis: np.ndarray  # (m, 2)
-    start: int
-
-
-class _Noise(NamedTuple):
-    """Measurement variances, the two gates and the gating code."""
-
-    r: np.ndarray  # (3,) variances of x, y, yaw
-    gate_position: float  # chi-square quantile, 2 degrees of freedom
-    gate_yaw: float  # 1 degree of freedom
-    gating: int  # _GATING_CODES
-    reset_after: int | None  # consecutive outliers that may move the state
-
-
-def _agreeing_offset(
-    run: deque,
-    variances: tuple[float, ...],
-    gate: float,
-    length: int | None,
-    angle: bool,
-) -> np.ndarray | None:
-    """The median of a full run of outlying innovations (rows: ``(*nu, k)``),
-    if they agree.
-
-    They agree when each lies within the gate of their median, measured with
-    the measurement variances alone: the measurements then say the same thing
-    (the robot is elsewhere), as random spikes do not. None otherwise.
-    """
-    if length is None or len(run) < length:
-        return None
-    nu = np.asarray(run)[:, :-1]  # the last column is the row
-    if angle:  # around the first one, so a run near +-pi has no seam
-        ref = nu[0]
-        nu = ref + angle_difference(nu, ref)
-    median = np.median(nu, axis=0)
-    if np.all(np.sum((nu - median) ** 2 / variances, axis=1) <= gate):
-        return median
-    return None
-
-
-def _start(
-    z: np.ndarray, initial: np.ndarray | None, group: int, rows: np.ndarray
-) -> tuple[int, np.ndarray | None]:
-    """First row of a sequence's estimate and its pose (None: measurement there)."""
-    if initial is not None:
-        return 0, initial
-    complete = np.flatnonzero(np.isfinite(z).all(axis=1))
-    if complete.size == 0:
-        raise RecordingError(
-            f"group {group} (rows {rows[0]}..{rows[-1]}) has no complete "
-            "measurement (x, y, yaw all finite) to start from; pass initial_pose"
-        )
-    return int(complete[0]), None
-
-
-def _forward(
-    u: np.ndarray,
-    q: np.ndarray,
-    z: np.ndarray,
-    noise: _Noise,
-    x0: np.ndarray | None,
-    start: int,
-    keep: bool,
-) -> _Pass:
-    """EKF over rows ``start..m-1`` of one sequence.
-
-    ``u``, ``q``, ``z``: increments, their variances and the measurements of
-    each row. It starts at ``x0`` then updates with ``z[start]``, or (``x0``
-    None) at ``z[start]``. ``keep``: store the predictions for the smoother.
-    Plain Python floats, the covariance as its six distinct entries and 2x2
-    inverses in closed form: a few microseconds a row, where numpy calls on
-    3x3 matrices cost several times that.
-    """
-    m = len(u)
-    rx, ry, rt = noise.r.tolist()
-    g2, g1, gating = noise.gate_position, noise.gate_yaw, noise.gating
-    nan = math.nan
-    # Columns as lists of floats: no per-row containers for the garbage
-    # collector to track (nested lists made the loop 2x slower).
-    cols = np.hstack([u, q, z])[start:].T.tolist()
-    nis_p, nis_y = [nan] * m, [nan] * m
-    out_p, out_y, resets_p, resets_y = [], [], [], []
-    reset_after = noise.reset_after
-    # the innovations of the latest consecutive outliers
-    run_p, run_y = deque(maxlen=reset_after or 1), deque(maxlen=reset_after or 1)
-    xf = [[nan] * m for _ in range(3)]
-    pf = [[nan] * m for _ in range(6)]
-    xp = [[nan] * m for _ in range(3)] if keep else None
-    pp = [[nan] * m for _ in range(6)] if keep else None
-    ab = [[nan] * m for _ in range(2)] if keep else None
-    update_first = x0 is not None
-    X, Y, T = (z[start] if x0 is None else x0).tolist()
-    p00, p01, p02, p11, p12, p22 = rx, 0.0, 0.0, ry, 0.0, rt
-    cos, sin, sqrt = math.cos, math.sin, math.sqrt
-    rows = zip(range(start, m), *cols)
-    for k, dx, dy, dt, qx, qy, qt, zx, zy, zt in rows:
-        if k > start:
-            # -- predict: x o u, P <- F P F' + G Q G' (G: rotation by yaw)
-            c, s = cos(T), sin(T)
-            a, b = -s * dx - c * dy, c * dx - s * dy
-            X += b
-            Y -= a
-            T = _PI - (_PI - T - dt) % _TWO_PI
-            cc, ss, cs = c * c, s * s, c * s
-            p00, p01, p02, p11, p12, p22 = (
-                p00 + 2.0 * a * p02 + a * a * p22 + cc * qx + ss * qy,
-                p01 + a * p12 + b * p02 + a * b * p22 + cs * (qx - qy),
-                p02 + a * p22,
-                p11 + 2.0 * b * p12 + b * b * p22 + ss * qx + cc * qy,
-                p12 + b * p22,
-                p22 + qt,
-            )
-            if keep:
-                ab[0][k], ab[1][k] = a, b
-                xp[0][k], xp[1][k], xp[2][k] = X, Y, T
-                pp[0][k], pp[1][k], pp[2][k] = p00, p01, p02
-                pp[3][k], pp[4][k], pp[5][k] = p11, p12, p22
-        elif not update_first:
-            zx = zt = nan  # the start is this measurement: no update with it
-        # -- position update (H = [I2 0]); NaN compares False, so skipped
-        if zx == zx and zy == zy:
-            vx, vy = zx - X, zy - Y
-            s00, s01, s11 = p00 + rx, p01, p11 + ry
-            det = s00 * s11 - s01 * s01
-            i00, i01, i11 = s11 / det, -s01 / det, s00 / det
-            d2 = i00 * vx * vx + 2.0 * i01 * vx * vy + i11 * vy * vy
-            nis_p[k] = d2
-            w = 1.0
-            if gating and d2 > g2:
-                out_p.append(k)
-                w = 0.0 if gating == 1 else sqrt(g2 / d2)
-                run_p.append((vx, vy, k))
-                jump = _agreeing_offset(run_p, (rx, ry), g2, reset_after, False)
-                if jump is not None:
-                    # the run agrees on a new position: move there
-                    jx, jy = jump
-                    X, Y, w = X + jx, Y + jy, 0.0
-                    p00, p01, p02, p11, p12 = rx, 0.0, 0.0, ry, 0.0
-                    resets_p.append(k)
-                    if keep:
-                        # For the smoother the jump is an input at the run's
-                        # start (a translation commutes with the motion), not
-                        # an error it would spread over the rows before it.
-                        for j in (int(row) for *_, row in run_p):
-                            xp[0][j], xp[1][j] = xp[0][j] + jx, xp[1][j] + jy
-                            if j < k:
-                                xf[0][j], xf[1][j] = xf[0][j] + jx, xf[1][j] + jy
-                    run_p.clear()
-            elif run_p:
-                run_p.clear()
-            if w > 0.0:
-                k00, k01 = (p00 * i00 + p01 * i01) * w, (p00 * i01 + p01 * i11) * w
-                k10, k11 = (p01 * i00 + p11 * i01) * w, (p01 * i01 + p11 * i11) * w
-                k20, k21 = (p02 * i00 + p12 * i01) * w, (p02 * i01 + p12 * i11) * w
-                X += k00 * vx + k01 * vy
-                Y += k10 * vx + k11 * vy
-                T = _PI - (_PI - T - k20 * vx - k21 * vy) % _TWO_PI
-                p00, p01, p02, p11, p12, p22 = (
-                    p00 - (k00 * p00 + k01 * p01),
-                    p01 - (k00 * p01 + k01 * p11),
-                    p02 - (k00 * p02 + k01 * p12),
-                    p11 - (k10 * p01 + k11 * p11),
-                    p12 - (k10 * p02 + k11 * p12),
-                    p22 - (k20 * p02 + k21 * p12),
-                )
-        # -- yaw update (H = [0 0 1]), innovation wrapped
-        if zt == zt:
-            vt = _PI - (_PI - zt + T) % _TWO_PI
-            st = p22 + rt
-            d2 = vt * vt / st
-            nis_y[k] = d2
-            w = 1.0
-            if gating and d2 > g1:
-                out_y.append(k)
-                w = 0.0 if gating == 1 else sqrt(g1 / d2)
-                run_y.append((vt, k))
-                jump = _agreeing_offset(run_y, (rt,), g1, reset_after, True)
-                if jump is not None:
-                    T, w = _PI - (_PI - T - jump[0]) % _TWO_PI, 0.0
-                    p02, p12, p22 = 0.0, 0.0, rt
-                    resets_y.append(k)
-                    if keep:  # an input at this row (a turn moves later rows)
-                        xp[2][k] = _PI - (_PI - xp[2][k] - jump[0]) % _TWO_PI
-                    run_y.clear()
-            elif run_y:
-                run_y.clear()
-            if w > 0.0:
-                k0, k1, k2 = p02 / st * w, p12 / st * w, p22 / st * w
-                X += k0 * vt
-                Y += k1 * vt
-                T = _PI - (_PI - T - k2 * vt) % _TWO_PI
-                p00, p01, p02, p11, p12, p22 = (
-                    p00 - k0 * p02,
-                    p01 - k0 * p12,
-                    p02 - k0 * p22,
-                    p11 - k1 * p12,
-                    p12 - k1 * p22,
-                    p22 - k2 * p22,
-                )
-        xf[0][k], xf[1][k], xf[2][k] = X, Y, T
-        pf[0][k], pf[1][k], pf[2][k] = p00, p01, p02
-        pf[3][k], pf[4][k], pf[5][k] = p11, p12, p22
-    outlier = np.zeros((m, 2), dtype=bool)
-    outlier[out_p, 0] = True
-    outlier[out_y, 1] = True
-    reset = np.zeros((m, 2), dtype=bool)
-    reset[resets_p, 0] = True
-    reset[resets_y, 1] = True
-    return _Pass(
-        np.array(xf).T,
-        np.array(pf).T,
-        np.array(xp).T if keep else None,
-        np.array(pp).T if keep else None,
-        np.array(ab).T if keep else None,
-        outlier,
-        reset,
-        np.column_stack([nis_p, nis_y]),
-        start,
-    )
-
-
-def _full(p6: np.ndarray) -> np.ndarray:
-    """(m, 6) distinct entries -> (m, 3, 3) symmetric matrices."""
-    idx = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
-    return p6[:, idx]
-
-
-def _transition(ab: np.ndarray) -> np.ndarray:
-    """(m, 3, 3) Jacobians ``F = [[1, 0, a], [0, 1, b], [0, 0, 1]]``."""
-    f = np.broadcast_to(np.eye(3), (len(ab), 3, 3)).copy()
-    f[:, 0, 2], f[:, 1, 2] = ab[:, 0], ab[:, 1]
-    return f
-
-
-def _smooth(fp: _Pass, return_cov: bool) -> tuple[np.ndarray, np.ndarray | None]:
-    """RTS backward pass over rows ``start..m-1`` of a forward pass."""
-    s = fp.start
-    xs = fp.x_filt.copy()
-    m = len(xs)
-    cov = _full(fp.p_filt) if return_cov else None
-    if m - s < 2:
-        return xs, cov
-    p_f = _full(fp.p_filt[s:-1])
-    p_p = _full(fp.p_pred[s + 1 :])
-    f = _transition(fp.ab[s + 1 :])
-    # Gains C_k = P_k F' P-_{k+1}^-1 for all rows at once: C' = P-^-1 F P.
-    gains = np.linalg.solve(p_p, f @ p_f).transpose(0, 2, 1)
-    # Backwards over k = m-2 .. s: prediction into k+1, gain, filtered k.
-    cols = np.hstack([fp.x_pred[s + 1 :], gains.reshape(-1, 9), fp.x_filt[s:-1]])
-    nx, ny, nt = fp.x_filt[m - 1].tolist()
-    sx, sy, st = [nx], [ny], [nt]
-    for px, py, pt, c0, c1, c2, c3, c4, c5, c6, c7, c8, fx, fy, ft in zip(
-        *cols[::-1].T.tolist()
-    ):
-        dx, dy = nx - px, ny - py
-        dt = _PI - (_PI - nt + pt) % _TWO_PI
-        nx = fx + c0 * dx + c1 * dy + c2 * dt
-        ny = fy + c3 * dx + c4 * dy + c5 * dt
-        nt = _PI - (_PI - ft - c6 * dx - c7 * dy - c8 * dt) % _TWO_PI
-        sx.append(nx)
-        sy.append(ny)
-        st.append(nt)
-    xs[s:] = np.column_stack([sx, sy, st])[::-1]
-    if return_cov:
-        ps = cov[m - 1]
-        for k in range(m - 2, s - 1, -1):
-            g = gains[k - s]
-            ps = cov[k] + g @ (ps - p_p[k - s]) @ g.T
-            cov[k] = ps
-    return xs, cov
-
-
-def _backfill(
-    xs: np.ndarray,
-    cov: np.ndarray | None,
-    u: np.ndarray,
-    q: np.ndarray,
-    start: int,
-) -> None:
-    """Rows before ``start``: the odometry composed backwards, in place."""
-    X, Y, T = xs[start]
-    p = cov[start].copy() if cov is not None else None
-    for k in range(start - 1, -1, -1):
-        dx, dy, dt = u[k + 1]
-        T = T - dt
-        c, s = math.cos(T), math.sin(T)
-        X -= c * dx - s * dy
-        Y -= s * dx + c * dy
-        xs[k] = (X, Y, T)
-        if p is not None:
-            # x_k = x_{k+1} o u^-1: Jacobian [[1, 0, -a], [0, 1, -b], [0, 0, 1]]
-            j = _transition(-np.array([[-s * dx - c * dy, c * dx - s * dy]]))[0]
-            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            p = j @ p @ j.T + rot @ np.diag(q[k + 1]) @ rot.T
-            cov[k] = p
-    xs[:start, 2] = wrap_angle(xs[:start, 2])
 
 
 # --------------------------------------------------------------------------
@@ -694,7 +267,7 @@ class PoseFusion(BaseEstimator):
     principled alternative to :class:`~seq2seq_pose.MedianSlopeFilter`: the
     noise levels are fitted on training data instead of windows chosen by
     hand, and the output keeps the odometry's local accuracy. The model, the
-    gating and the fit are described in the module :mod:`seq2seq_pose._fusion`.
+    gating and the fit are described in the module :mod:`seq2seq_pose.filters._fusion`.
 
     Parameters
     ----------
@@ -764,12 +337,12 @@ class PoseFusion(BaseEstimator):
     own frame (it drifts), noisy measurements:
 
     >>> import numpy as np
-    >>> from seq2seq_pose._fusion import compose, se2_increments
+    >>> from seq2seq_pose.geometry import increments, integrate
     >>> rng = np.random.default_rng(0)
     >>> t = np.linspace(0, 6 * np.pi, 600)
     >>> truth = np.column_stack([2 * np.cos(t), 2 * np.sin(t), t + np.pi / 2])
     >>> truth[:, 2] = np.angle(np.exp(1j * truth[:, 2]))
-    >>> odom = compose([0.0, 0.0, 0.0], se2_increments(truth) * [1.03, 1.0, 1.02])
+    >>> odom = integrate([0.0, 0.0, 0.0], increments(truth) * [1.03, 1.0, 1.02])
     >>> meas = truth + rng.normal(0, [0.1, 0.1, 0.05], truth.shape)
     >>> fusion = PoseFusion().fit(odom, meas, truth)
     >>> fusion.measurement_std_.round(2).tolist()
@@ -857,8 +430,8 @@ class PoseFusion(BaseEstimator):
         self.measurement_std_ = std
 
         # Increments within each group only (row 0 of each has none).
-        u_odom = np.vstack([se2_increments(odom[idx])[1:] for idx in rows])
-        u_true = np.vstack([se2_increments(true[idx])[1:] for idx in rows])
+        u_odom = np.vstack([geometry.increments(odom[idx])[1:] for idx in rows])
+        u_true = np.vstack([geometry.increments(true[idx])[1:] for idx in rows])
         self.odometry_matrix_ = np.eye(3)
         if self.odometry_correction == "linear":
             self.odometry_matrix_ = _fit_correction(odom, true, rows)
@@ -931,7 +504,9 @@ class PoseFusion(BaseEstimator):
         start = (
             odom[0] if initial_pose is None else self._initial_poses(initial_pose, 1)[0]
         )
-        return compose(start, se2_increments(odom) @ self.odometry_matrix_)
+        return geometry.integrate(
+            start, geometry.increments(odom) @ self.odometry_matrix_
+        )
 
     # -- filtering ----------------------------------------------------------
     def filter(self, odometry, measurements, groups=None, *, initial_pose=None):
@@ -1009,7 +584,7 @@ class PoseFusion(BaseEstimator):
         late = []
         for g, idx in enumerate(rows):
             start, x0 = _start(meas[idx], None if init is None else init[g], g, idx)
-            u = se2_increments(odom[idx]) @ getattr(self, "odometry_matrix_", _EYE)
+            u = geometry.increments(odom[idx]) @ getattr(self, "odometry_matrix_", _EYE)
             q = _process_variances(u, o_std)
             fp = _forward(u, q, meas[idx], noise, x0, start, self.mode == "smooth")
             if self.mode == "smooth":
@@ -1032,7 +607,7 @@ class PoseFusion(BaseEstimator):
                 f"{late[0][0]}, {late[0][1]} row(s)); pass initial_pose, or use "
                 "mode='smooth' to fill them from the odometry",
                 DataWarning,
-                stacklevel=3,
+                stacklevel=external_stacklevel(),
             )
         return result
 
