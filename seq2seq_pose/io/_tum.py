@@ -89,7 +89,8 @@ def write_tum(
     ['0.100000000', '0.100000000', '0.000000000', '0.000000000', '0.000000000',
      '0.000000000', '0.707106781', '0.707106781']
     >>> import pandas as pd
-    >>> write_tum(path, pd.DataFrame({"stamp": [0.0], "x": 1.0, "y": 2.0, "yaw": 0.0}))
+    >>> frame = pd.DataFrame({"stamp": [0.0], "x": 1.0, "y": 2.0, "yaw": 0.0})
+    >>> write_tum(path, frame, overwrite=True)
     >>> path.read_text().splitlines()[1].split()[:3]
     ['0.000000000', '1.000000000', '2.000000000']
     """
