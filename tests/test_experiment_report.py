@@ -143,7 +143,7 @@ def test_results_json_is_written_atomically(tmp_path, monkeypatch):
 
     monkeypatch.setattr(os, "replace", broken)
     with pytest.raises(OSError, match="No space"):
-        write_report(made_result(True), tmp_path)
+        write_report(made_result(True), tmp_path, overwrite=True)
     assert (tmp_path / "results.json").read_text() == before
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".part")]
 

@@ -107,6 +107,6 @@ def test_the_network_parts_round_trip_in_a_fitted_network(tmp_path):
     ):
         target = y[:, 0] if isinstance(net, LSTMOrientationRegressor) else y
         fitted = clone(net).set_params(random_state=0).fit(X_fit, target)
-        save_model(fitted, tmp_path / "net.zip")
+        save_model(fitted, tmp_path / "net.zip", overwrite=True)
         loaded = load_model(tmp_path / "net.zip")
         np.testing.assert_array_equal(loaded.predict(X_fit), fitted.predict(X_fit))
