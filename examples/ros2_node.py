@@ -14,7 +14,7 @@ Fit and save the model offline first, in the safe model format (a zip that
     model = PoseModel(sync=SyncTopics(method="previous"),
                       orientation=make_orientation_pipeline(model__causal=True),
                       position=make_position_pipeline(model__causal=True)).fit(run)
-    save_model(model, "model.zip")
+    save_model(model, "model.zip", overwrite=True)
 
 (``seq2seq-pose fit ... --model model.zip`` writes the same format), then, in
 a sourced ROS 2 environment (e.g. ``source /opt/ros/humble/setup.bash``) with

@@ -13,7 +13,7 @@ Fit and save the model offline first, in the safe model format (a zip that
     model = PoseModel(sync=SyncTopics(method="previous"),
                       orientation=make_orientation_pipeline(model__causal=True),
                       position=make_position_pipeline(model__causal=True)).fit(run)
-    save_model(model, "model.zip")
+    save_model(model, "model.zip", overwrite=True)
 
 then, with a ROS 1 master running (``roscore``) and the robot (or
 ``rosbag play``) publishing ``/scan``, ``/scan2`` and ``/odom``::
