@@ -139,3 +139,26 @@ def tiny_joint(**params):
         model__estimator__front_end_stride=8,
         **params,
     )
+
+
+# A config that fits both thesis networks in seconds (command-line tests).
+TINY_CONFIG = """
+[sync]
+reference = "scan2"
+[ground_truth]
+source = "ground_truth"
+[orientation]
+"model__estimator__max_epochs" = 1
+[position]
+"model__estimator__max_epochs" = 1
+"model__estimator__hidden_size" = 8
+"model__estimator__embedding_dim" = 4
+"""
+
+
+@pytest.fixture(scope="session")
+def tiny_config(tmp_path_factory):
+    """Path of a TOML config with one-epoch, tiny thesis networks."""
+    path = tmp_path_factory.mktemp("config") / "tiny.toml"
+    path.write_text(TINY_CONFIG)
+    return path

@@ -11,19 +11,6 @@ import pytest
 from seq2seq_pose.datasets import make_monarch_run
 from seq2seq_pose.io import write_bag, write_tum
 
-TINY = """
-[sync]
-reference = "scan2"
-[ground_truth]
-source = "ground_truth"
-[orientation]
-"model__estimator__max_epochs" = 1
-[position]
-"model__estimator__max_epochs" = 1
-"model__estimator__hidden_size" = 8
-"model__estimator__embedding_dim" = 4
-"""
-
 
 def run(*args, cwd=None):
     env = dict(os.environ, MPLBACKEND="Agg")
@@ -45,10 +32,9 @@ def bag(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def fitted(bag, tmp_path_factory):
+def fitted(bag, tmp_path_factory, tiny_config):
     folder = tmp_path_factory.mktemp("model")
-    config = folder / "config.toml"
-    config.write_text(TINY)
+    config = tiny_config
     model = folder / "model.joblib"
     result = run(
         "fit",

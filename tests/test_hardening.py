@@ -562,21 +562,9 @@ def test_cli_refuses_bad_topics_in_a_model(tmp_path, capsys):
 # --------------------------------------------------------------------------
 # Reproducible by default
 # --------------------------------------------------------------------------
-TINY_FIT = """
-[sync]
-reference = "scan2"
-[ground_truth]
-source = "ground_truth"
-[orientation]
-"model__estimator__max_epochs" = 1
-[position]
-"model__estimator__max_epochs" = 1
-"model__estimator__hidden_size" = 8
-"model__estimator__embedding_dim" = 4
-"""
 
 
-def test_fit_is_seeded_by_default(tmp_path):
+def test_fit_is_seeded_by_default(tmp_path, tiny_config):
     from seq2seq_pose import cli
     from seq2seq_pose.datasets import make_monarch_run
     from seq2seq_pose.io import write_bag
@@ -585,8 +573,7 @@ def test_fit_is_seeded_by_default(tmp_path):
     recording = make_monarch_run(8.0, random_state=0)
     bag = tmp_path / "run.bag"
     write_bag(recording, bag)
-    config = tmp_path / "c.toml"
-    config.write_text(TINY_FIT)
+    config = tiny_config
     poses = []
     for name, extra in [("a", []), ("b", []), ("c", ["--seed", "7"])]:
         model = tmp_path / f"{name}.s2sp"
