@@ -32,6 +32,7 @@ from seq2seq_pose import geometry, make_model, metrics
 from seq2seq_pose.datasets import (
     load_intel_lab,
     load_mit_csail,
+    load_optiodom_square,
     make_monarch_run,
     split_recording,
 )
@@ -206,6 +207,44 @@ def room(duration: float, seed: int, methods=METHODS) -> dict:
     }
 
 
+def optiodom() -> dict:
+    """OptiOdom (encoders and motion capture, no laser): per run, 60 / 40."""
+    from seq2seq_pose import MecanumOdometry
+
+    data = load_optiodom_square()
+    rows = []
+    for run_id, recording in zip(data.run_ids, data.recordings):
+        recording = dict(recording)
+        recording["odom"] = MecanumOdometry(**data.odometry_params).fit_transform(
+            recording["encoders"]
+        )
+        train, test = split_recording(recording, 0.6, reference="odom")
+        truth = test["ground_truth"]
+        odom = test["odom"]
+        raw = geometry.integrate(
+            truth[["x", "y", "yaw"]].to_numpy()[0],
+            geometry.increments(odom[["x", "y", "yaw"]].to_numpy()),
+        )
+        poses, info = _fit_predict(train, test, "make_model preset=best")
+        for method, stamps, est in (
+            ("raw odometry", odom["stamp"], raw),
+            ("make_model preset=best", poses["stamp"], poses[["x", "y", "yaw"]]),
+        ):
+            est = np.asarray(est, float)
+            ref = np.column_stack(
+                [np.interp(stamps, truth["stamp"], truth[c]) for c in ("x", "y")]
+            )
+            rows.append(
+                {
+                    "run": str(run_id),
+                    "method": method,
+                    "ate_m": metrics.ate(ref, est[:, :2]).rmse,
+                    **(info if method != "raw odometry" else {}),
+                }
+            )
+    return {"split": "each run: first 60 % to fit, last 40 % to score", "rows": rows}
+
+
 def section(settings) -> dict:
     """All data sets of the mode: tiny (tests) runs the room only, briefly."""
     if settings.mode == "tiny":
@@ -214,5 +253,6 @@ def section(settings) -> dict:
     return {
         "intel": freiburg("intel"),
         "mit_csail": freiburg("mit_csail"),
+        "optiodom": optiodom(),
         "room": room(duration, settings.seed),
     }

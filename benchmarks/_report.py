@@ -355,6 +355,21 @@ def localization_md(s: dict) -> list[str]:
             f"Published (full run, all relations, not rerun): {published}.",
             "",
         ]
+    if "optiodom" in s:
+        out += [
+            "### OptiOdom (no laser), " + s["optiodom"]["split"],
+            "",
+            _table(
+                s["optiodom"]["rows"],
+                {
+                    "run": "run",
+                    "method": "method",
+                    "ate_m": "ATE (m)",
+                    "selected": "selected on the training span",
+                },
+            ),
+            "",
+        ]
     if "room" in s:
         out += [
             "### Simulated room, trained on the true pose",

@@ -100,8 +100,9 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
           most beams and the odometry, which chooses by time-series
           cross-validation on the training span among raw odometry,
           calibrated odometry, scan matching and learned corrections
-          (``model.pose_.selected_`` says which). Its poses are integrated
-          from the first ground-truth pose of the predicted recording.
+          (``model.selected_`` says which). Its poses are integrated
+          from the first ground-truth pose of the predicted recording. A
+          recording without a laser gets the odometry or its calibration.
     ground_truth : str or None, default=None
         Topic of the training targets (``x, y, yaw``), or ``"encoders"``; None
         is, for ``"thesis"``, ``encoders`` if the recording has them (the
@@ -133,21 +134,33 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
         )
     rec = check_recording(recording)
     lasers = _lasers(rec)
-    if not lasers:
+    if not lasers and preset == "thesis":
         raise RecordingError(
             "make_model: the recording has no laser topic (a frame with "
-            f"{LASER_PREFIX}* columns); topics: {list(rec)}"
+            f"{LASER_PREFIX}* columns), which the thesis networks read; topics: "
+            f"{list(rec)}"
         )
     truth = _ground_truth(rec, ground_truth, preset)
     odom = _odometry(rec, exclude={truth, "encoders", *lasers})
     if preset == "best":
-        return _best(rec, lasers[0], odom, truth)
+        return _best(rec, lasers[0] if lasers else None, odom, truth)
     return _thesis(rec, lasers, odom, truth, random_state)
 
 
 def _best(rec, laser, odom, truth) -> PoseModel:
     from .localization import PoseTracker
     from .scan_matching import ScanMatcher
+
+    if laser is None:
+        # No laser: the odometry, or its calibration where it validates.
+        return PoseModel(
+            sync=SyncTopics(reference=odom, method="linear"),
+            pose=PoseTracker(
+                candidates=["odometry", "calibrated odometry"], odometry=odom
+            ),
+            ground_truth=truth,
+            inputs=[odom],
+        )
 
     attrs = rec[laser].attrs
     mount = attrs.get("mount")

@@ -317,7 +317,7 @@ def test_make_model_thesis_configures_itself_from_the_recording(run):
 @pytest.mark.parametrize(
     "recording, kwargs, message",
     [
-        ("no_laser", {}, "no laser topic"),
+        ("no_laser", {"preset": "thesis"}, "no laser topic"),
         ("ok", {"preset": "magic"}, "preset must be one of"),
         ("ok", {"ground_truth": "mocap"}, "not a topic"),
         ("no_truth", {"preset": "best"}, "no 'ground_truth' topic"),
@@ -369,3 +369,18 @@ def test_a_best_model_file_predicts_what_the_model_did(run, tmp_path):
     pd.testing.assert_frame_equal(
         loaded.predict(_blind(test)), model.predict(_blind(test))
     )
+
+
+def test_make_model_best_without_a_laser_keeps_or_calibrates_the_odometry(run):
+    no_laser = {k: run[k] for k in ("odom", "ground_truth")}
+    train, test = split_recording(no_laser, 0.6, reference="odom")
+    model = make_model(train, preset="best")
+    assert model.pose.candidates == ["odometry", "calibrated odometry"]
+    model.set_params(pose__horizons=(1.0,)).fit(train)
+    assert model.selected_ in ("odometry", "calibrated odometry")
+    poses = model.predict(_blind(test))
+    np.testing.assert_allclose(
+        poses[["x", "y"]].iloc[0], test["ground_truth"][["x", "y"]].iloc[0], atol=0.05
+    )
+    with pytest.raises(RecordingError, match="no laser topic"):
+        make_model(no_laser, preset="thesis")
