@@ -13,10 +13,11 @@ Cases are counted per component and outcome ("worked", "clear error") and the
 counts are printed when the module finishes (``pytest -q -s
 tests/test_bad_input.py``; without ``-s`` too, through the terminal reporter).
 
-Bugs this suite found are kept as regression tests at the end (``test_bug_*``),
-each with a minimal reproduction of the input that once failed. Inputs the
-strategies cannot draw there (wrong stamp dtypes, float64-range values) have
-only those tests; the others are drawn by the property tests too.
+Bugs this suite found are kept as regression tests at the end, named by the
+behaviour they guard, each with a minimal reproduction of the input that once
+failed. Inputs the strategies cannot draw there (wrong stamp dtypes,
+float64-range values) have only those tests; the others are drawn by the
+property tests too.
 """
 
 from __future__ import annotations
@@ -2548,21 +2549,21 @@ def _two_topics(**odom_fields):
     return {"scan2": scan2, "odom": odom}
 
 
-def test_bug_sync_transform_missing_topic():
+def test_sync_transform_missing_topic():
     rec = _two_topics(x=[0.0, 1.0, 2.0])
     sync = SyncTopics().fit(rec)
     with pytest.raises(RecordingError, match="odom"):
         sync.transform({"scan2": rec["scan2"]})
 
 
-def test_bug_sync_duplicate_columns():
+def test_sync_duplicate_columns():
     rec = _two_topics(x=[0.0, 1.0, 2.0], y=[0.0, 1.0, 2.0])
     rec["odom"].columns = ["stamp", "x", "x"]
     with pytest.raises(RecordingError, match="odom"):
         SyncTopics().fit_transform(rec)
 
 
-def test_bug_sync_linear_zero_quaternion():
+def test_sync_linear_zero_quaternion():
     rec = _two_topics(qx=0.0, qy=0.0, qz=0.0, qw=0.0)
     # decided: an error naming the topic (as QuatToYaw's), never NaN
     with pytest.raises(RecordingError, match="'odom' has 3 all-zero quaternion"):
@@ -2578,7 +2579,7 @@ def test_bug_sync_linear_zero_quaternion():
     ],
 )
 @pytest.mark.parametrize("component", ["SyncTopics", "MecanumOdometry"])
-def test_bug_stamps_of_wrong_dtype(stamps, component):
+def test_stamps_of_wrong_dtype(stamps, component):
     if component == "SyncTopics":
         rec = _two_topics(x=[0.0, 1.0, 2.0])
         rec["odom"] = rec["odom"].iloc[:2].assign(stamp=stamps)
@@ -2600,13 +2601,13 @@ def _scan_frame(**ranges):
     return X
 
 
-def test_bug_lidar_text_readings():
+def test_lidar_text_readings():
     X = _scan_frame(**{"scan.range_0000": ["1.0", "far"]})
     with pytest.raises(RecordingError, match="scan"):
         LidarDecimator(steps={"scan": 1}).fit_transform(X)
 
 
-def test_bug_lidar_infinite_range_max():
+def test_lidar_infinite_range_max():
     X = _scan_frame(**{"scan.range_0000": [1.0, np.nan]})
     X.attrs["laser"]["scan"]["range_max"] = np.inf
     # decided: inf is no upper limit, but cannot be fill="range_max" (the default)
@@ -2617,7 +2618,7 @@ def test_bug_lidar_infinite_range_max():
 
 
 @pytest.mark.parametrize("laser", ["not a dict", {"scan": None}], ids=["str", "None"])
-def test_bug_lidar_malformed_attrs(laser):
+def test_lidar_malformed_attrs(laser):
     X = _scan_frame(**{"scan.range_0000": [1.0, 2.0]})
     X.attrs["laser"] = laser
     with pytest.raises(RecordingError, match="scan"):
@@ -2636,7 +2637,7 @@ def _quaternion_frame(qz, qw):
     )
 
 
-def test_bug_quat_to_yaw_text():
+def test_quat_to_yaw_text():
     X = _quaternion_frame("0.7", "one")
     with pytest.raises(RecordingError, match="odom"):
         QuatToYaw().fit_transform(X)
@@ -2644,7 +2645,7 @@ def test_bug_quat_to_yaw_text():
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 @pytest.mark.parametrize("scale", [1e-200, 1e200], ids=["tiny", "huge"])
-def test_bug_quat_to_yaw_extreme_norms(scale):
+def test_quat_to_yaw_extreme_norms(scale):
     half = np.radians(90.0) / 2
     X = _quaternion_frame(scale * np.sin(half), scale * np.cos(half))
     yaw = QuatToYaw().fit_transform(X)["odom.yaw"].iloc[0]
@@ -2652,19 +2653,19 @@ def test_bug_quat_to_yaw_extreme_norms(scale):
 
 
 @pytest.mark.parametrize("pattern", [1, None], ids=["int", "None"])
-def test_bug_select_columns_non_str_pattern(pattern):
+def test_select_columns_non_str_pattern(pattern):
     X = pd.DataFrame({"odom.x": [1.0]})
     with pytest.raises(InvalidParameterError, match="features"):
         SelectColumns(features=["odom.x", pattern]).fit(X)
 
 
-def test_bug_select_columns_non_str_column_names():
+def test_select_columns_non_str_column_names():
     X = pd.DataFrame({"stamp": [0.0], 7: [1.0]})
     out = SelectColumns(features=["7"]).fit_transform(X)
     assert out.shape == (1, 1)
 
 
-def test_bug_filter_nan_groups():
+def test_filter_nan_groups():
     y = np.array([1.0, 2.0, 3.0, 4.0])
     filt = MedianSlopeFilter(median_window=3, slope_window=3)
     # decided: a NaN label is an error (such a row belongs to no recording)
@@ -2672,13 +2673,13 @@ def test_bug_filter_nan_groups():
         filt.filter(y, groups=[0.0, np.nan, np.nan, 1.0])
 
 
-def test_bug_filter_mixed_groups():
+def test_filter_mixed_groups():
     filt = MedianSlopeFilter(median_window=3, slope_window=3)
     with pytest.raises(ValueError, match="groups"):
         filt.filter([1.0, 2.0, 3.0], groups=[0, "a", None])
 
 
-def test_bug_filter_window_longer_than_signal():
+def test_filter_window_longer_than_signal():
     # In a child process with 1.5 GiB of address space, so that the bug is a
     # MemoryError there and not the OOM killer here.
     code = (
@@ -2705,7 +2706,7 @@ def test_bug_filter_window_longer_than_signal():
 
 
 @pytest.mark.parametrize("tolerance", ["0.1", None], ids=["str", "None"])
-def test_bug_relation_error_tolerance(tolerance):
+def test_relation_error_tolerance(tolerance):
     rel = [[0.0, 1.0, 1.0, 0.0, 0.0]]
     with pytest.raises(ValueError, match="tolerance"):
         metrics.relation_error(
@@ -2713,19 +2714,19 @@ def test_bug_relation_error_tolerance(tolerance):
         )
 
 
-def test_bug_config_nan_tolerance():
+def test_config_nan_tolerance():
     with pytest.raises(ConfigError, match="tolerance"):
         parse_config({"sync": {"tolerance": float("nan")}})
 
 
-def test_bug_carmen_zero_readings(tmp_path):
+def test_carmen_zero_readings(tmp_path):
     path = tmp_path / "zero.log"
     path.write_text("FLASER 0 0 0 0 0 0 0 1.0 h 1.0\nFLASER 0 0 0 0 0 0 0 2.0 h 2.0\n")
     with pytest.raises(ReaderError, match="zero.log"):
         io.read_carmen(path)
 
 
-def test_bug_carmen_corrupt_gzip(tmp_path):
+def test_carmen_corrupt_gzip(tmp_path):
     # a gzip header, then a deflate block of the invalid type 3
     path = tmp_path / "corrupt.log.gz"
     path.write_bytes(b"\x1f\x8b\x08\x00\x00\x00\x00\x00\x00\xff\xff\xff\xff\xff")
@@ -2733,7 +2734,7 @@ def test_bug_carmen_corrupt_gzip(tmp_path):
         io.read_carmen(path)
 
 
-def test_bug_carmen_nan_stamp(tmp_path):
+def test_carmen_nan_stamp(tmp_path):
     path = tmp_path / "nan.log"
     path.write_text("ODOM 0 0 0 0 0 0 1.0 h 1\nODOM 0 0 0 0 0 0 nan h 2\n")
     with pytest.raises(ReaderError, match="nan.log"):
@@ -2745,7 +2746,7 @@ def test_bug_carmen_nan_stamp(tmp_path):
     [("laser", c) for c in GEOMETRY_COLUMNS[1:]]
     + [("omni", f"field.dtheta{k}") for k in (2, 3, 4)],
 )
-def test_bug_csv_layout_column_missing(tmp_path, kind, dropped):
+def test_csv_layout_column_missing(tmp_path, kind, dropped):
     fields = {
         "laser": [*GEOMETRY_COLUMNS, "field.ranges0"],
         "omni": [f"field.dtheta{k}" for k in range(1, 5)],
@@ -2762,7 +2763,7 @@ def test_bug_csv_layout_column_missing(tmp_path, kind, dropped):
         io.read_topic_csv({"topic": path})
 
 
-def test_bug_load_config_not_utf8(tmp_path):
+def test_load_config_not_utf8(tmp_path):
     path = tmp_path / "config.toml"
     path.write_bytes(b"\xff\xfe[sync]\n")
     with pytest.raises(ConfigError, match="config.toml"):
@@ -2770,7 +2771,7 @@ def test_bug_load_config_not_utf8(tmp_path):
 
 
 @pytest.mark.parametrize("what", ["missing", "folder"])
-def test_bug_optiodom_missing_file(tmp_path, what):
+def test_optiodom_missing_file(tmp_path, what):
     path = tmp_path / "none_run-01.csv" if what == "missing" else tmp_path
     with pytest.raises(ReaderError, match=str(path.name)):
         io.read_optiodom(path)
@@ -2780,7 +2781,7 @@ def test_bug_optiodom_missing_file(tmp_path, what):
     "case",
     ["sync_linear", "sync_linear_yaw", "odometry_ticks", "rmse"],
 )
-def test_bug_overflow_of_finite_inputs(case):
+def test_overflow_of_finite_inputs(case):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         if case.startswith("sync"):
@@ -2826,7 +2827,7 @@ def _sentences(n=12):
         ("s2s", {"embedding_dim": 10**12}, "embedding_dim=1000000000000"),
     ],
 )
-def test_bug_network_too_large_to_allocate(which, params, name):
+def test_network_too_large_to_allocate(which, params, name):
     from seq2seq_pose import LSTMOrientationRegressor, Seq2SeqPositionTranslator
 
     if which == "lstm":
@@ -2841,7 +2842,7 @@ def test_bug_network_too_large_to_allocate(which, params, name):
     "callbacks",
     [[1], ["EarlyStopping"], [("stop", 1)], [object()], "dup", "own_name"],
 )
-def test_bug_callbacks_that_are_not_callbacks(callbacks):
+def test_callbacks_that_are_not_callbacks(callbacks):
     from skorch.callbacks import EpochTimer
 
     from seq2seq_pose import LSTMOrientationRegressor
@@ -2855,7 +2856,7 @@ def test_bug_callbacks_that_are_not_callbacks(callbacks):
         model.fit(*_rows_and_yaw())
 
 
-def test_bug_validation_callback_without_validation_set():
+def test_validation_callback_without_validation_set():
     from skorch.callbacks import EarlyStopping
 
     from seq2seq_pose import LSTMOrientationRegressor
@@ -2875,7 +2876,7 @@ def test_bug_validation_callback_without_validation_set():
         ("s2s", {"criterion": torch.nn.MSELoss}),  # not over the target words
     ],
 )
-def test_bug_net_params_failing_in_training(which, net_params):
+def test_net_params_failing_in_training(which, net_params):
     from seq2seq_pose import LSTMOrientationRegressor, Seq2SeqPositionTranslator
 
     if which == "lstm":
@@ -2896,7 +2897,7 @@ def test_bug_net_params_failing_in_training(which, net_params):
         ({"max_epochs": False}, "'max_epochs' parameter"),
     ],
 )
-def test_bug_parameters_of_the_wrong_kind(params, name):
+def test_parameters_of_the_wrong_kind(params, name):
     from seq2seq_pose import LSTMOrientationRegressor
 
     model = LSTMOrientationRegressor(**{**TINY_LSTM, **params})
@@ -2904,7 +2905,7 @@ def test_bug_parameters_of_the_wrong_kind(params, name):
         model.fit(*_rows_and_yaw())
 
 
-def test_bug_diverged_training_and_overflowing_outputs():
+def test_diverged_training_and_overflowing_outputs():
     from seq2seq_pose import LSTMOrientationRegressor
 
     X, y = _rows_and_yaw()
@@ -2927,7 +2928,7 @@ def test_bug_diverged_training_and_overflowing_outputs():
 
 @pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")  # y.std()
 @pytest.mark.parametrize("scale_target", [True, False])
-def test_bug_lstm_targets_beyond_float32(scale_target):
+def test_lstm_targets_beyond_float32(scale_target):
     from seq2seq_pose import LSTMOrientationRegressor
 
     X, y = _rows_and_yaw()
@@ -2937,7 +2938,7 @@ def test_bug_lstm_targets_beyond_float32(scale_target):
 
 
 @pytest.mark.parametrize("label", [None, np.nan], ids=["None", "NaN"])
-def test_bug_lstm_missing_group_labels(label):
+def test_lstm_missing_group_labels(label):
     from seq2seq_pose import LSTMOrientationRegressor
 
     X, y = _rows_and_yaw()
@@ -2946,7 +2947,7 @@ def test_bug_lstm_missing_group_labels(label):
         LSTMOrientationRegressor(**TINY_LSTM).fit(X, y, groups=groups)
 
 
-def test_bug_lstm_text_rows():
+def test_lstm_text_rows():
     from seq2seq_pose import LSTMOrientationRegressor
 
     X, y = _rows_and_yaw()
@@ -2961,7 +2962,7 @@ def test_bug_lstm_text_rows():
 
 
 @pytest.mark.parametrize("owner", ["MedianSlopeFilter", "PoseModel"])
-def test_bug_estimator_class_instead_of_instance(owner, toy_runs):
+def test_estimator_class_instead_of_instance(owner, toy_runs):
     from sklearn.linear_model import LinearRegression
 
     from seq2seq_pose import PoseModel
@@ -2976,7 +2977,7 @@ def test_bug_estimator_class_instead_of_instance(owner, toy_runs):
 
 
 @pytest.mark.parametrize("defect", [np.nan, np.inf, "n/a"], ids=["nan", "inf", "text"])
-def test_bug_pose_model_targets_not_finite(defect, toy_runs):
+def test_pose_model_targets_not_finite(defect, toy_runs):
     truth = toy_runs[0]["ground_truth"]
     x = truth["x"].astype(object if defect == "n/a" else float)
     x.iloc[3] = defect
@@ -2987,7 +2988,7 @@ def test_bug_pose_model_targets_not_finite(defect, toy_runs):
 
 
 @pytest.mark.parametrize("defect", [np.inf, "12 m"], ids=["inf", "text"])
-def test_bug_pose_model_inputs_not_numbers(defect, pose_model, toy_runs):
+def test_pose_model_inputs_not_numbers(defect, pose_model, toy_runs):
     rec = toy_runs[1]
     x = rec["odom"]["x"].astype(object if defect == "12 m" else float)
     x.iloc[:] = defect
@@ -3003,7 +3004,7 @@ def test_bug_pose_model_inputs_not_numbers(defect, pose_model, toy_runs):
 # to scikit-learn's check, whose message names no column.
 @pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")
 @pytest.mark.parametrize("value", [2.0**63, 1e300, 10**12])
-def test_bug_translator_ids_beyond_any_vocabulary(value):
+def test_translator_ids_beyond_any_vocabulary(value):
     from seq2seq_pose import Seq2SeqPositionTranslator
 
     X, y = _sentences()
@@ -3014,7 +3015,7 @@ def test_bug_translator_ids_beyond_any_vocabulary(value):
 
 
 @pytest.mark.parametrize("where", ["X", "X_numeric_text", "y"])
-def test_bug_translator_text_names_the_column(where):
+def test_translator_text_names_the_column(where):
     from seq2seq_pose import Seq2SeqPositionTranslator
 
     X, y = _sentences()
