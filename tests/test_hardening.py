@@ -17,6 +17,7 @@ import pytest
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 from skorch.callbacks import Callback, EarlyStopping
+from strategies import FaultyFile
 
 from seq2seq_pose import (
     LSTMOrientationRegressor,
@@ -33,30 +34,6 @@ pytestmark = pytest.mark.filterwarnings("ignore::seq2seq_pose.DataWarning")
 # --------------------------------------------------------------------------
 # Atomic writes
 # --------------------------------------------------------------------------
-class FaultyFile:
-    """A file object that fails at its ``fail_at``-th write (after writing
-    half of that chunk, as a full disk does)."""
-
-    def __init__(self, fh, counter, fail_at, exc):
-        self._fh, self._counter, self._fail_at, self._exc = fh, counter, fail_at, exc
-
-    def write(self, data):
-        self._counter[0] += 1
-        if self._counter[0] == self._fail_at:
-            self._fh.write(data[: len(data) // 2])
-            raise self._exc
-        return self._fh.write(data)
-
-    def __getattr__(self, name):
-        return getattr(self._fh, name)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self._fh.close()
-
-
 def inject(monkeypatch, fail_at, exc=None):
     """Make every atomic write fail at its ``fail_at``-th write call; returns
     the counter of write calls (``fail_at=0``: never fail, only count)."""
