@@ -139,15 +139,14 @@ def _odometry(test: dict):
     """The raw odometry at the test scans, moved onto the first true pose."""
     import pandas as pd
 
-    from seq2seq_pose.scan_matching import odometry_poses
+    from seq2seq_pose.io import pose_frame_of
 
-    scan, odom = test["scan"]["stamp"].to_numpy(), test["odom"]
-    frame = odom.rename(columns=lambda c: c if c == "stamp" else f"odom.{c}")
-    raw = odometry_poses(frame)
+    scan = test["scan"]["stamp"].to_numpy()
+    odom = pose_frame_of(test["odom"], "odom")
+    raw = odom[["x", "y", "yaw"]].to_numpy(copy=True)
     raw[:, 2] = np.unwrap(raw[:, 2])
-    at = np.column_stack([np.interp(scan, odom["stamp"], raw[:, k]) for k in range(3)])
-    truth = test["ground_truth"]
-    start = truth[["x", "y", "yaw"]].to_numpy()[0]
+    at = np.column_stack([np.interp(scan, odom["stamp"], v) for v in raw.T])
+    start = test["ground_truth"][["x", "y", "yaw"]].to_numpy()[0]
     poses = geometry.integrate(start, geometry.increments(at))
     return pd.DataFrame(
         {"stamp": scan, "x": poses[:, 0], "y": poses[:, 1], "yaw": poses[:, 2]}

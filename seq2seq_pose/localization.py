@@ -145,20 +145,13 @@ def odometry_between(odometry: pd.DataFrame, t0: float, t1: float) -> np.ndarray
     >>> odometry_between(odom, 0.0, 0.5).tolist()
     [0.5, 0.0, 0.0]
     """
-    frame = odometry.rename(columns=lambda c: c if c == STAMP else f"o.{c}")
-    poses = odometry_poses(frame, "o")
-    stamps = odometry[STAMP].to_numpy(np.float64)
-    yaw = np.unwrap(poses[:, 2])
-    at = [
-        np.array(
-            [
-                np.interp(t, stamps, poses[:, 0]),
-                np.interp(t, stamps, poses[:, 1]),
-                np.interp(t, stamps, yaw),
-            ]
-        )
-        for t in (t0, t1)
-    ]
+    from .io._ground_truth import pose_frame_of
+
+    poses = pose_frame_of(odometry, "odometry")
+    stamps = poses[STAMP].to_numpy(np.float64)
+    values = poses[["x", "y", "yaw"]].to_numpy(np.float64, copy=True)
+    values[:, 2] = np.unwrap(values[:, 2])
+    at = np.column_stack([np.interp([t0, t1], stamps, v) for v in values.T])
     return geometry.relative(at[0], at[1])
 
 
