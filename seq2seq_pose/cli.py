@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ._atomic import atomic_write, write_text
 from ._version import __version__
 from .exceptions import ConfigError, ReaderError, Seq2SeqPoseError
 
@@ -476,25 +477,6 @@ def _check_overlap(truth: pd.DataFrame, recording: dict, spec, bag) -> None:
         )
 
 
-# ------------------------------------------------------------------ atomic output
-class _Atomic:
-    """A temporary path next to ``path``, renamed onto it on success only."""
-
-    def __init__(self, path: Path):
-        self.path = Path(path)
-        # the suffix stays last: writers that infer compression from it agree
-        self.tmp = self.path.with_name(f".partial{os.getpid()}-{self.path.name}")
-
-    def __enter__(self) -> Path:
-        return self.tmp
-
-    def __exit__(self, kind, value, tb) -> None:
-        if kind is None and self.tmp.exists():
-            os.replace(self.tmp, self.path)
-        else:
-            self.tmp.unlink(missing_ok=True)
-
-
 # ------------------------------------------------------------------ fit
 def _model_from_config(config: dict):
     from ._model import PoseModel
@@ -739,13 +721,15 @@ def _predict(args) -> int:
         recording = {k: recording[k] for k in inputs}
     recording, window = _window(recording, args, args.bag)
     poses = bundle["model"].predict(recording, progress=not args.quiet)
-    with _Atomic(out) as tmp:
-        if args.format == "tum":
-            write_tum(tmp, poses)
-        elif args.format == "kitti":
-            np.savetxt(tmp, _kitti_rows(poses), fmt="%.9f")
-        else:
-            poses.to_csv(tmp, index=False)
+    # --force was checked before the work (_output): replace what is there.
+    if args.format == "tum":
+        write_tum(out, poses, overwrite=True)
+    else:
+        with atomic_write(out, "w", overwrite=True, newline="") as fh:
+            if args.format == "kitti":
+                np.savetxt(fh, _kitti_rows(poses), fmt="%.9f")
+            else:
+                poses.to_csv(fh, index=False)
     span = (
         f", {poses['stamp'].iloc[-1] - poses['stamp'].iloc[0]:.1f} s"
         if len(poses)
@@ -931,9 +915,11 @@ def _plot(path: Path, est, odom, truth) -> None:
     ax.set_title(title)
     ax.legend()
     fig.tight_layout()
-    with _Atomic(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
+    try:
+        with atomic_write(path, "wb", overwrite=True) as fh:
+            fig.savefig(fh, format="png", dpi=120)
+    finally:
+        plt.close(fig)
 
 
 def _evaluate(args) -> int:
@@ -1004,8 +990,7 @@ def _evaluate(args) -> int:
         _plot(Path(args.plot), poses, odom, window)
         print(f"plot: {args.plot}")
     if args.json:
-        with _Atomic(Path(args.json)) as tmp:
-            tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+        write_text(args.json, json.dumps(result, indent=2) + "\n", overwrite=True)
         print(f"json: {args.json}")
     return 0
 
@@ -1020,8 +1005,7 @@ def _info(args) -> int:
     print(format_description(info))
     if args.json:
         _writable_folder(Path(args.json).parent)
-        with _Atomic(Path(args.json)) as tmp:
-            tmp.write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
+        write_text(args.json, json.dumps(info, indent=2) + "\n", overwrite=True)
     return 0
 
 
