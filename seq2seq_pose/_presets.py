@@ -99,7 +99,8 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
           :class:`~seq2seq_pose.localization.PoseTracker` on the laser with
           most beams and the odometry, which chooses by time-series
           cross-validation on the training span among raw odometry,
-          calibrated odometry, scan matching and learned corrections
+          calibrated odometry, scan matching, learned corrections, and scan
+          matching registered to the map of the training span
           (``model.selected_`` says which). Its poses are integrated
           from the first ground-truth pose of the predicted recording. A
           recording without a laser gets the odometry or its calibration.

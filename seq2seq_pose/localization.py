@@ -23,7 +23,15 @@ best it keeps the odometry:
   (:mod:`seq2seq_pose.motion`);
 - ``"fused"``: a complementary filter, the odometry's motion pulled towards
   the matched trajectory with a gain fitted on the training rows: smooth
-  odometry at short range, the matcher at long range.
+  odometry at short range, the matcher at long range;
+- ``"map"``: the matched motion, with every scan also registered to a map of
+  the training span (its scans placed at their target poses) and moved onto
+  that registration where it is trusted. Where the robot comes back to a
+  place it saw in training, the drift of the chain is removed (what no
+  increment can do); elsewhere it is the scan matching. The map is the part
+  of this model that is learned: it transfers to a new run in the same
+  building, not to a new building (where the CV of a new fit decides
+  again).
 
 The corrections are fitted on windows of ``window`` rows: over a window, the
 relative motion of the targets is compared with that of the integrated
@@ -53,7 +61,15 @@ from . import geometry
 from ._validation import STAMP
 from ._warnings import warn
 from .exceptions import ConfigError, DataWarning, RecordingError
-from .scan_matching import MATCH_TOPIC, ScanMatcher, _Registration, odometry_poses
+from .scan_matching import (
+    MATCH_TOPIC,
+    ScanMatcher,
+    _beams,
+    _MapRegistration,
+    _Registration,
+    map_points,
+    odometry_poses,
+)
 
 __all__ = [
     "CANDIDATES",
@@ -69,8 +85,9 @@ CANDIDATES = (
     "scan matching",
     "learned",
     "fused",
+    "map",
 )
-_NEEDS_MATCHING = {"scan matching", "learned", "fused"}
+_NEEDS_MATCHING = {"scan matching", "learned", "fused", "map"}
 
 
 def relation_score(
@@ -222,11 +239,21 @@ class _Method:
     """One way to get increments: ``fit(data, truth, rows)``, then
     ``increments(data, rows)``."""
 
-    def __init__(self, name, window, alpha, horizons=(1.0, 10.0), network=None):
+    def __init__(
+        self,
+        name,
+        window,
+        alpha,
+        horizons=(1.0, 10.0),
+        network=None,
+        map_distance=0.2,
+    ):
         self.name, self.window, self.alpha = name, window, alpha
+        self.map_distance = map_distance
         self.horizons = horizons
         self.A, self.gain = None, None
         self.network, self.net = network, None
+        self.points = None  # of the "map" candidate: (m, 2)
 
     def _parts(self, data, rows):
         odom, match = data["odom"][rows], data.get("match")
@@ -242,6 +269,12 @@ class _Method:
         return odom, None  # fused: the filter below
 
     def fit(self, data, truth, rows, stamps=None):
+        if self.name == "map":
+            matcher = data["matcher"]
+            self.points = map_points(
+                data["ranges"][rows], truth[rows], matcher._params(), matcher.geometry_
+            )
+            return self
         if self.name == "network":
             # The network learns the correction of the odometry increment.
             target = geometry.increments(truth[rows]) - data["odom"][rows]
@@ -268,7 +301,26 @@ class _Method:
             )
         return self
 
+    def poses(self, data, rows, start):
+        """Poses of ``rows`` from the pose ``start`` of the first."""
+        if self.name != "map":
+            return geometry.integrate(start, self.increments(data, rows))
+        localizer = self.localizer(data["matcher"], data["ranges"].shape[1])
+        ranges, match = data["ranges"][rows], data["match"][rows]
+        poses = np.empty((len(rows), 3))
+        poses[0] = pose = np.asarray(start, np.float64)
+        for k in range(1, len(rows)):
+            pose, _ = localizer.correct(ranges[k], geometry.compose(pose, match[k]))
+            poses[k] = pose
+        return poses
+
+    def localizer(self, matcher, n_beams) -> _MapRegistration:
+        params = {**matcher._params(), "max_correspondence_distance": self.map_distance}
+        return _MapRegistration(params, matcher.geometry_, n_beams, self.points)
+
     def increments(self, data, rows):
+        if self.name == "map":  # the chain it corrects
+            return data["match"][rows]
         if self.name == "network":
             correction = np.asarray(self.net.predict(data["X"].iloc[rows]), float)
             return data["odom"][rows] + correction.reshape(len(rows), 3)
@@ -282,6 +334,8 @@ class _Method:
         return base + features @ self.A.T
 
     def summary(self):
+        if self.points is not None:
+            return {"map_points": len(self.points)}
         if self.gain is not None:
             return {"gain": self.gain}
         return None if self.A is None else {"A": np.round(self.A, 6).tolist()}
@@ -320,6 +374,14 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         the ``"network"`` candidate (the odometry increments plus its
         correction) joins the others. It is fitted once per fold, so it
         multiplies the fitting time.
+    map_distance : float, default=0.2
+        Correspondence distance (m) of the ``"map"`` candidate's registration
+        of each scan to the map of the training span (also its inlier
+        distance): wide enough to take in the drift of the matched chain
+        where the robot comes back into the map, narrow enough not to pull a
+        scan onto a neighbouring wall. 0.2 m scored best of 0.1, 0.2 and
+        0.3 m in the time-series CV of the Intel lab's training span, with
+        either matcher setting of ``make_model(preset="best")``.
 
     Attributes
     ----------
@@ -329,8 +391,13 @@ class PoseTracker(RegressorMixin, BaseEstimator):
     cv_results_ : dict
         Per candidate: ``score`` (mean), ``fold_scores``, and the per-horizon
         errors of the folds.
-    correction_ : list or None
-        The chosen candidate's correction matrix, refitted on all rows.
+    correction_ : dict or None
+        What the chosen candidate fitted, refitted on all rows: its
+        correction matrix ``{"A": ...}``, the filter's ``{"gain": ...}``, or
+        the size of the map ``{"map_points": ...}``.
+    map_points_ : ndarray of shape (m, 2) or None
+        The map of the training span (``x, y`` in the targets' frame, m),
+        when ``"map"`` is chosen.
     matcher_ : ScanMatcher or None
         Fitted, when the chosen candidate uses scan matching.
     fit_seconds_ : dict
@@ -363,6 +430,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         "window": [Interval(Integral, 2, None, closed="left")],
         "alpha": [Interval(Real, 0, None, closed="left")],
         "network": [HasMethods(["fit", "predict"]), None],
+        "map_distance": [Interval(Real, 0, None, closed="neither")],
     }
 
     # PoseModel gives the start pose of the predicted span to predict().
@@ -380,6 +448,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         window=25,
         alpha=1e-3,
         network=None,
+        map_distance=0.2,
     ):
         self.matcher = matcher
         self.candidates = candidates
@@ -390,6 +459,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         self.window = window
         self.alpha = alpha
         self.network = network
+        self.map_distance = map_distance
 
     def _candidates(self) -> list[str]:
         known = [*CANDIDATES, "network"]
@@ -425,7 +495,14 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         return self
 
     def _method(self, name: str) -> _Method:
-        return _Method(name, self.window, self.alpha, self.horizons, self.network)
+        return _Method(
+            name,
+            self.window,
+            self.alpha,
+            self.horizons,
+            self.network,
+            self.map_distance,
+        )
 
     def _matchers(self) -> list:
         if self.matcher is None:
@@ -444,6 +521,8 @@ class PoseTracker(RegressorMixin, BaseEstimator):
                 [f"{MATCH_TOPIC}.{f}" for f in ("dx", "dy", "dyaw")]
             ].to_numpy()
             data["ok"] = out[f"{MATCH_TOPIC}.ok"].to_numpy()
+            data["ranges"] = X[_beams(X.columns, matcher.scan_)].to_numpy(np.float64)
+            data["matcher"] = matcher
         return data
 
     @staticmethod
@@ -528,9 +607,7 @@ class PoseTracker(RegressorMixin, BaseEstimator):
                     train, val = np.concatenate(blocks[:i]), blocks[i]
                     method = self._method(name)
                     method.fit(data[j], truth, train, stamps)
-                    poses = geometry.integrate(
-                        truth[val[0]], method.increments(data[j], val)
-                    )
+                    poses = method.poses(data[j], val, truth[val[0]])
                     folds.append(
                         relation_score(
                             stamps[val],
@@ -551,9 +628,21 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         self.fit_seconds_["selection"] = time.perf_counter() - start
         return self
 
-    def predict_increments(self, X) -> np.ndarray:
-        """Body-frame increments ``dx, dy, dyaw`` of every row (row 0: zero)."""
+    @property
+    def map_points_(self):
         check_is_fitted(self)
+        return self.method_.points
+
+    def predict_increments(self, X, start=None) -> np.ndarray:
+        """Body-frame increments ``dx, dy, dyaw`` of every row (row 0: zero).
+
+        ``start`` (the pose of row 0, None: its odometry pose) matters only
+        to the ``"map"`` candidate, whose registrations to the map depend on
+        where the run starts in it.
+        """
+        check_is_fitted(self)
+        if self.method_.name == "map":
+            return geometry.increments(self.predict(X, start=start))
         data = self._data(X, self.matcher_)
         return self.method_.increments(data, np.arange(len(X)))
 
@@ -575,7 +664,9 @@ class PoseTracker(RegressorMixin, BaseEstimator):
         check_is_fitted(self)
         if start is None:
             start = odometry_poses(X.iloc[:1], self.odometry)[0]
-        return geometry.integrate(start, self.predict_increments(X))
+        data = self._data(X, self.matcher_)
+        start = np.asarray(start, np.float64).reshape(3)
+        return self.method_.poses(data, np.arange(len(X)), start)
 
     def stream(self, start) -> TrackerStream:
         """An online tracker: one scan and odometry pose in, one pose out.
@@ -606,9 +697,10 @@ class TrackerStream:
 
     Each ``update`` registers the scan against the matcher's local map (when
     the selected method matches), moves the pose by the selected method's
-    increment and returns it: what a ROS laser callback calls with the
-    latest odometry pose. The ``"network"`` candidate reads windows of rows
-    and is not streamed.
+    increment (for ``"map"``, then registers it to the map of the training
+    span) and returns it: what a ROS laser callback calls with the latest
+    odometry pose. The ``"network"`` candidate reads windows of rows and is
+    not streamed.
 
     Examples
     --------
@@ -640,6 +732,8 @@ class TrackerStream:
         self.registration = None
         if tracker.matcher_ is not None:
             self.registration = (tracker.matcher_._params(), tracker.matcher_.geometry_)
+        self.matcher = tracker.matcher_
+        self._map = None  # built on the first scan, which gives the beam count
         self.reset()
 
     def reset(self) -> TrackerStream:
@@ -648,6 +742,7 @@ class TrackerStream:
         self.fused = np.zeros(3)  # the complementary filter's chain
         self.matched = np.zeros(3)  # the matcher's chain
         self.odometry = None
+        self.rows = 0
         self._matcher = None
         return self
 
@@ -681,6 +776,14 @@ class TrackerStream:
                 self._matcher = _Registration(params, geometry_, len(ranges))
             u_match, _, ok = self._matcher.step(np.asarray(ranges, float), u_odom)
             data.update(match=u_match[None], ok=np.array([float(ok)]))
+        if self.method.name == "map":
+            if self._map is None:
+                self._map = self.method.localizer(self.matcher, len(ranges))
+            if self.rows > 0:  # row 0 is the start pose
+                guess = geometry.compose(self.pose, data["match"][0])
+                self.pose, _ = self._map.correct(np.asarray(ranges, float), guess)
+            self.rows += 1
+            return self.pose.copy()
         if self.method.name == "fused":
             self.fused = geometry.compose(self.fused, u_odom)
             self.matched = geometry.compose(self.matched, data["match"][0])

@@ -51,7 +51,7 @@ from ._validation import (
 from .exceptions import ConfigError, RecordingError
 from .preprocessing._base import FrameTransformerMixin
 
-__all__ = ["ScanMatcher", "odometry_poses"]
+__all__ = ["ScanMatcher", "map_points", "odometry_poses"]
 
 INCREMENT_FIELDS = ("dx", "dy", "dyaw")
 MATCH_TOPIC = "match"
@@ -252,6 +252,91 @@ class _Registration:
                 self._add_key(points, clear=reset)
                 self.streak = 0
         return increment, float(inliers), ok
+
+
+def map_points(ranges, poses, params: dict, geometry_: dict) -> np.ndarray:
+    """The 2D points of a map: scans placed at known poses, voxel-downsampled.
+
+    Keyframes only (a scan once the pose has moved by the matcher's
+    ``keyframe_distance`` or ``keyframe_angle``), so that a robot standing
+    still does not weight its spot; the points of all of them downsampled to
+    the matcher's ``downsampling`` voxels.
+
+    Parameters
+    ----------
+    ranges : ndarray of shape (n, n_beams)
+        Scans of the laser the matcher registers.
+    poses : ndarray of shape (n, 3)
+        Base poses ``x, y, yaw`` (radians) of the scans, in the map's frame.
+    params : dict
+        The matcher's settings (``ScanMatcher._params()``).
+    geometry_ : dict
+        The laser geometry (``ScanMatcher.geometry_``).
+
+    Returns
+    -------
+    points : ndarray of shape (m, 2)
+        ``x, y`` of the map points (m).
+    """
+    ranges = np.asarray(ranges, np.float64)
+    poses = np.asarray(poses, np.float64)
+    scans = _Registration(params, geometry_, ranges.shape[1])
+    mount = params["mount"]
+    parts, last = [], None
+    for k in range(len(ranges)):
+        if last is not None:
+            moved = geometry.relative(last, poses[k])
+            if (
+                np.hypot(*moved[:2]) < params["keyframe_distance"]
+                and abs(moved[2]) < params["keyframe_angle"]
+            ):
+                continue
+        points = scans._points(ranges[k])
+        if len(points) < _MIN_POINTS:
+            continue
+        m = _lift(geometry.compose(poses[k], mount))
+        parts.append(points @ m[:3, :3].T + m[:3, 3])
+        last = poses[k]
+    if not parts:
+        return np.zeros((0, 2))
+    cloud = scans.sg.voxelgrid_sampling(np.vstack(parts), params["downsampling"])
+    return np.ascontiguousarray(cloud.points()[:, :2], dtype=np.float64)
+
+
+class _MapRegistration:
+    """Registration of single scans to a fixed map (of the training span).
+
+    ``correct(ranges, pose)`` registers a scan from a base-pose guess and
+    returns the registered base pose and whether it is trusted (the same
+    tests as the local matcher's: converged, enough inliers, a small
+    residual, a bounded correction); the map stays as it is.
+    """
+
+    def __init__(self, params: dict, geometry_: dict, n_beams: int, points):
+        # From the tracked pose only, no wide first pass: wide correspondences
+        # in a known map pull a scan onto the wrong wall more often than they
+        # rescue a poor guess (time-series CV on the Intel training span).
+        params = {**params, "coarse_distance": 0.0}
+        self.registration = _Registration(params, geometry_, n_beams)
+        points = np.asarray(points, np.float64).reshape(-1, 2)
+        self.mount = params["mount"]
+        self.map = None
+        if len(points) >= _MIN_POINTS:
+            flat = np.column_stack([points, np.zeros(len(points))])
+            self.map = self.registration.sg.preprocess_points(
+                flat, params["downsampling"], num_neighbors=10
+            )
+
+    def correct(self, ranges, pose):
+        """Registered base pose of one scan from the guess ``pose``, and trust."""
+        points = self.registration._points(np.asarray(ranges, np.float64))
+        if self.map is None or len(points) < _MIN_POINTS:
+            return pose, False
+        guess = geometry.compose(pose, self.mount)
+        matched, _, ok = self.registration._align(*self.map, points, guess)
+        if not ok:
+            return pose, False
+        return geometry.compose(matched, geometry.inverse(self.mount)), True
 
 
 class ScanMatcher(FrameTransformerMixin, BaseEstimator):

@@ -335,7 +335,7 @@ def test_make_model_bad_input_is_named(run, recording, kwargs, message):
             make_model(rec, **kwargs)
 
 
-@pytest.mark.parametrize("candidate", ["scan matching", "fused", "learned"])
+@pytest.mark.parametrize("candidate", ["scan matching", "fused", "learned", "map"])
 def test_streaming_gives_the_offline_poses(run, frame, candidate):
     X = _biased(frame, np.radians(0.1))
     y = X[TRUTH].to_numpy()
@@ -384,3 +384,104 @@ def test_make_model_best_without_a_laser_keeps_or_calibrates_the_odometry(run):
     )
     with pytest.raises(RecordingError, match="no laser topic"):
         make_model(no_laser, preset="thesis")
+
+
+# --- the map of the training span ---------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def revisit(run):
+    """A second run in the same room, on another path: it revisits the map."""
+    other = make_monarch_run(duration=40.0, trajectory="test", random_state=4)
+    topics = {t: other[t] for t in ("scan", "odom", "ground_truth")}
+    X = SyncTopics(reference="scan", method="linear").fit_transform(topics)
+    return _biased(X, np.radians(0.1))
+
+
+def _rmse(poses, truth):
+    return float(np.sqrt(np.mean(np.sum((poses[:, :2] - truth[:, :2]) ** 2, axis=1))))
+
+
+def test_map_candidate_removes_the_drift_in_a_place_seen_in_training(
+    run, frame, revisit
+):
+    X = _biased(frame, np.radians(0.1))
+    y = X[TRUTH].to_numpy()
+    matcher = ScanMatcher(scan="scan", mount=run["scan"].attrs["mount"])
+    mapped = PoseTracker(matcher=matcher, candidates=["map"], horizons=(1.0,))
+    mapped.fit(X, y)
+    chained = clone(mapped).set_params(candidates=["scan matching"]).fit(X, y)
+    truth = revisit[TRUTH].to_numpy()
+    on_map = mapped.predict(revisit, start=truth[0])
+    on_chain = chained.predict(revisit, start=truth[0])
+    # The room's walls in the map's frame: every registration puts the scan
+    # back where the training run saw it, so the error does not grow.
+    assert _rmse(on_map, truth) < 0.05
+    assert _rmse(on_map, truth) < 0.5 * _rmse(on_chain, truth)
+    points = mapped.map_points_
+    assert points.shape[1] == 2 and len(points) > 100
+    assert mapped.correction_ == {"map_points": len(points)}
+    # The map is of the training targets' frame: its points bound the room.
+    assert np.all(np.abs(points) < 10.0)
+
+
+def test_map_candidate_without_a_map_is_the_scan_matching(run, frame):
+    # Scans that return nothing in training leave an empty map: no row is
+    # ever registered to it, and the chain is the matcher's alone.
+    X = _biased(frame, np.radians(0.1))
+    beams = [c for c in X.columns if c.startswith("scan.range_")]
+    blind = X.copy()
+    blind[beams] = np.inf
+    y = X[TRUTH].to_numpy()
+    matcher = ScanMatcher(scan="scan", mount=run["scan"].attrs["mount"])
+    mapped = PoseTracker(matcher=matcher, candidates=["map"], horizons=(1.0,))
+    mapped.fit(blind, y)
+    assert len(mapped.map_points_) == 0
+    chained = clone(mapped).set_params(candidates=["scan matching"]).fit(X, y)
+    mapped.matcher_ = chained.matcher_
+    np.testing.assert_allclose(
+        mapped.predict(X, start=y[0]), chained.predict(X, start=y[0])
+    )
+
+
+def test_map_candidate_is_chosen_only_where_it_validates(run, frame):
+    # Random clutter in training makes a map of noise: the CV keeps the
+    # odometry rather than registering to it.
+    X = frame.copy()
+    beams = [c for c in X.columns if c.startswith("scan.range_")]
+    X[beams] = np.random.default_rng(5).uniform(0.1, 5.0, size=(len(X), len(beams)))
+    y = X[TRUTH].to_numpy()
+    tracker = PoseTracker(
+        matcher=ScanMatcher(scan="scan"),
+        candidates=["odometry", "map"],
+        horizons=(1.0, 5.0),
+    ).fit(X, y)
+    assert tracker.selected_ == "odometry"
+    assert tracker.map_points_ is None
+
+
+def test_a_map_model_file_predicts_what_the_model_did(run, revisit, tmp_path):
+    from seq2seq_pose import load_model, save_model
+
+    X = _biased(
+        SyncTopics(reference="scan", method="linear").fit_transform(
+            {t: run[t] for t in ("scan", "odom", "ground_truth")}
+        ),
+        np.radians(0.1),
+    )
+    y = X[TRUTH].to_numpy()
+    matcher = ScanMatcher(scan="scan", mount=run["scan"].attrs["mount"])
+    tracker = PoseTracker(matcher=matcher, candidates=["map"], horizons=(1.0,))
+    tracker.fit(X, y)
+    save_model(tracker, tmp_path / "map.zip")
+    loaded = load_model(tmp_path / "map.zip")
+    start = revisit[TRUTH].to_numpy()[0]
+    np.testing.assert_array_equal(loaded.map_points_, tracker.map_points_)
+    np.testing.assert_array_equal(
+        loaded.predict(revisit, start=start), tracker.predict(revisit, start=start)
+    )
+
+
+def test_pose_tracker_map_distance_is_validated(frame):
+    with pytest.raises(ValueError, match="map_distance"):
+        PoseTracker(map_distance=0.0).fit(frame, frame[TRUTH].to_numpy())
