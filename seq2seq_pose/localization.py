@@ -58,6 +58,7 @@ from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
+from ._compat import NewParametersLoadAsDefaults
 from ._validation import STAMP
 from ._warnings import warn
 from .exceptions import ConfigError, DataWarning, RecordingError
@@ -239,6 +240,11 @@ class _Method:
     """One way to get increments: ``fit(data, truth, rows)``, then
     ``increments(data, rows)``."""
 
+    # Defaults of attributes added later: a method in an older model file
+    # has none of them.
+    points = None
+    map_distance = 0.2
+
     def __init__(
         self,
         name,
@@ -341,7 +347,7 @@ class _Method:
         return None if self.A is None else {"A": np.round(self.A, 6).tolist()}
 
 
-class PoseTracker(RegressorMixin, BaseEstimator):
+class PoseTracker(NewParametersLoadAsDefaults, RegressorMixin, BaseEstimator):
     """Poses by integrated body-frame motion, the method chosen by time-series CV.
 
     Parameters

@@ -38,6 +38,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
 from ._angles import quat_to_yaw
+from ._compat import NewParametersLoadAsDefaults
 from ._validation import (
     QUAT_FIELDS,
     STAMP,
@@ -140,6 +141,7 @@ class _Registration:
         self.keys: list[np.ndarray] = []
         self.pose = None  # matcher pose of the last row (its own frame)
         self.key_pose = None
+        self.last = np.zeros(3)  # the last increment: a constant-velocity guess
         self.streak = 0
         self.map = None
 
@@ -237,7 +239,19 @@ class _Registration:
             matched, inliers, ok = self._align(*self.map, points, guess)
             if ok:
                 estimate = matched
+            elif p["retry"]:
+                # Odometry that lags (stale messages, then one catch-up jump)
+                # puts its guess beyond the trusted correction, and the row
+                # would fall back to the very odometry that is wrong: try
+                # again from the matcher's own last motion, then from none.
+                for step in (self.last, np.zeros(3)):
+                    again = geometry.compose(self.pose, step)
+                    matched, share, trusted = self._align(*self.map, points, again)
+                    if trusted:
+                        estimate, inliers, ok = matched, share, True
+                        break
         increment = geometry.relative(self.pose, estimate)
+        self.last = increment
         self.pose = estimate
         self.streak = 0 if ok else self.streak + 1
         reset = self.streak >= p["reset_after"]
@@ -339,7 +353,7 @@ class _MapRegistration:
         return geometry.compose(matched, geometry.inverse(self.mount)), True
 
 
-class ScanMatcher(FrameTransformerMixin, BaseEstimator):
+class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstimator):
     """Body-frame motion of every row by scan-to-local-map registration.
 
     Parameters
@@ -381,6 +395,13 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
         Largest correction (m, rad) of the odometry guess that is trusted.
     reset_after : int, default=3
         Untrusted rows in a row after which the map restarts.
+    retry : bool, default=True
+        When the registration from the odometry guess is not trusted, register
+        again from the matcher's own last increment (constant velocity) and
+        from no motion, and keep the first that is trusted. Odometry that lags
+        the scans (a few stale messages, then one catch-up jump: MIT CSAIL
+        turns 85° in one row after four rows of none) otherwise gives a guess
+        beyond ``max_correction``, and the row falls back to that odometry.
     max_iterations : int, default=30
         Iterations of each registration.
     mount : tuple of 3 float or None, default=None
@@ -432,6 +453,7 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
         "max_residual": [Interval(Real, 0, 1, closed="right")],
         "max_correction": [tuple, list],
         "reset_after": [Interval(Integral, 1, None, closed="left")],
+        "retry": ["boolean"],
         "max_iterations": [Interval(Integral, 1, None, closed="left")],
         "mount": [tuple, list, None],
     }
@@ -454,6 +476,7 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
         max_residual=0.4,
         max_correction=(1.0, 0.6),
         reset_after=3,
+        retry=True,
         max_iterations=30,
         mount=None,
     ):
@@ -472,6 +495,7 @@ class ScanMatcher(FrameTransformerMixin, BaseEstimator):
         self.max_residual = max_residual
         self.max_correction = max_correction
         self.reset_after = reset_after
+        self.retry = retry
         self.max_iterations = max_iterations
         self.mount = mount
 

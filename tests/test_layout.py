@@ -111,7 +111,15 @@ def test_torch_is_imported_under_nn_only():
 # front door) and the private helpers of the lazy loading are outside them.
 LAYERS = (
     {"geometry", "_angles"},
-    {"exceptions", "_validation", "_robot", "_structure", "_warnings", "_atomic"},
+    {
+        "exceptions",
+        "_validation",
+        "_robot",
+        "_structure",
+        "_warnings",
+        "_atomic",
+        "_compat",
+    },
     {"preprocessing", "odometry", "nn", "filters", "io", "datasets", "metrics"},
     {"scan_matching", "motion", "localization"},
     {"pipelines", "_model", "_relative", "_streaming", "persistence", "config"},

@@ -485,3 +485,48 @@ def test_a_map_model_file_predicts_what_the_model_did(run, revisit, tmp_path):
 def test_pose_tracker_map_distance_is_validated(frame):
     with pytest.raises(ValueError, match="map_distance"):
         PoseTracker(map_distance=0.0).fit(frame, frame[TRUTH].to_numpy())
+
+
+def test_scan_matcher_recovers_when_the_odometry_lags(run, frame):
+    # Stale odometry for 3 s, then one catch-up jump: the guess of the jump
+    # row lies beyond the trusted correction. Without a retry the row falls
+    # back to the jump, and the motion the matcher already tracked while the
+    # odometry stood still is counted twice.
+    mount = run["scan"].attrs["mount"]
+    poses = odometry_poses(frame)
+    k = len(frame) // 2
+    lagging = frame.copy()
+    poses[k - 60 : k] = poses[k - 61]
+    lagging["odom.x"], lagging["odom.y"] = poses[:, 0], poses[:, 1]
+    lagging["odom.qz"] = np.sin(poses[:, 2] / 2)
+    lagging["odom.qw"] = np.cos(poses[:, 2] / 2)
+
+    def chain(X, retry):
+        out = ScanMatcher(scan="scan", mount=mount, retry=retry).fit_transform(X)
+        increments = out[["match.dx", "match.dy", "match.dyaw"]].to_numpy()
+        return geometry.integrate(np.zeros(3), increments)[k + 1, :2]
+
+    reference = chain(frame, True)
+    jump = np.hypot(*geometry.relative(poses[k - 1], poses[k])[:2])
+    assert jump > 1.0  # beyond max_correction: the odometry guess is not trusted
+    assert np.hypot(*(chain(lagging, True) - reference)) < 0.1
+    assert np.hypot(*(chain(lagging, False) - reference)) > 0.5
+
+
+def test_files_written_before_a_parameter_load_with_its_default(frame):
+    tracker = PoseTracker(candidates=["odometry"], horizons=(1.0,)).fit(
+        frame, frame[TRUTH].to_numpy()
+    )
+    state = tracker.__getstate__()
+    del state["map_distance"]  # as in a file from before map_distance
+    old = PoseTracker.__new__(PoseTracker)
+    old.__setstate__(state)
+    assert old.get_params()["map_distance"] == 0.2
+    assert clone(old).map_distance == 0.2
+    np.testing.assert_array_equal(old.predict(frame), tracker.predict(frame))
+    matcher = ScanMatcher(scan="scan").fit(frame)
+    state = matcher.__getstate__()
+    del state["retry"]
+    old = ScanMatcher.__new__(ScanMatcher)
+    old.__setstate__(state)
+    assert old.retry is True
