@@ -153,21 +153,59 @@ def _odometry(test: dict):
     )
 
 
-def freiburg(name: str, methods=METHODS) -> dict:
-    """One Freiburg recording, 60 / 40, every method, relation error."""
+def _ate(poses, truth) -> dict:
+    """ATE (m, no alignment) against the dense target on the test span: where
+    the relation error averages a failed registration away among hundreds of
+    short relations, the absolute error keeps it for the rest of the run."""
+    ref = np.column_stack(
+        [np.interp(poses["stamp"], truth["stamp"], truth[c]) for c in ("x", "y")]
+    )
+    return {"ate_m": metrics.ate(ref, poses[["x", "y"]].to_numpy(float)).rmse}
+
+
+PLOTTED = ("raw odometry", "scan matching", "make_model preset=best")
+
+
+def freiburg(name: str, methods=METHODS, trajectories=None) -> dict:
+    """One Freiburg recording, 60 / 40, every method, relation error.
+
+    ``trajectories`` (a dict), when given, receives the test-span poses of
+    the target and of the methods in :data:`PLOTTED` under ``name``.
+    """
     data = {"intel": load_intel_lab, "mit_csail": load_mit_csail}[name]()
     train, test = split_recording(data.recording, 0.6, reference="scan")
+    truth = test["ground_truth"]
+    odometry = _odometry(test)
     rows = [
         {
             "method": "dense target (metric floor)",
-            **_relations(test["ground_truth"], data.relations),
+            **_relations(truth, data.relations),
+            "ate_m": 0.0,
         },
-        {"method": "raw odometry", **_relations(_odometry(test), data.relations)},
+        {
+            "method": "raw odometry",
+            **_relations(odometry, data.relations),
+            **_ate(odometry, truth),
+        },
     ]
+    kept = {"dense target": truth, "raw odometry": odometry}
     for method in methods:
         poses, info = _fit_predict(train, test, method)
-        rows.append({"method": method, **_relations(poses, data.relations), **info})
+        rows.append(
+            {
+                "method": method,
+                **_relations(poses, data.relations),
+                **_ate(poses, truth),
+                **info,
+            }
+        )
+        if method in PLOTTED:
+            kept[method] = poses
         print(f"    {name}: {rows[-1]}", flush=True)
+    if trajectories is not None:
+        trajectories[name] = {
+            label: frame[["x", "y"]].to_numpy(float) for label, frame in kept.items()
+        }
     return {
         "split": "first 60 % / last 40 % of the scans",
         "train_scans": len(train["scan"]),
@@ -244,14 +282,14 @@ def optiodom() -> dict:
     return {"split": "each run: first 60 % to fit, last 40 % to score", "rows": rows}
 
 
-def section(settings) -> dict:
+def section(settings, trajectories=None) -> dict:
     """All data sets of the mode: tiny (tests) runs the room only, briefly."""
     if settings.mode == "tiny":
         return {"room": room(30.0, settings.seed, ("make_model preset=best",))}
     duration = 600.0 if settings.mode == "full" else 300.0
     return {
-        "intel": freiburg("intel"),
-        "mit_csail": freiburg("mit_csail"),
+        "intel": freiburg("intel", trajectories=trajectories),
+        "mit_csail": freiburg("mit_csail", trajectories=trajectories),
         "optiodom": optiodom(),
         "room": room(duration, settings.seed),
     }

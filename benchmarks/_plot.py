@@ -87,3 +87,38 @@ def write_plot(results: dict, path: Path) -> bool:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return True
+
+
+def write_trajectories(name: str, paths: dict, path: Path) -> bool:
+    """The test-span trajectories of one recording, over one another (x, y)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not paths:
+        return False
+    styles = {
+        "dense target": {"color": "0.2", "lw": 2.5, "alpha": 0.35},
+        "raw odometry": {"color": "C3", "lw": 0.8},
+        "scan matching": {"color": "C0", "lw": 0.8},
+        "make_model preset=best": {"color": "C2", "lw": 0.9},
+    }
+    fig, ax = plt.subplots(figsize=(7, 7))
+    for label, xy in paths.items():
+        ax.plot(xy[:, 0], xy[:, 1], label=label, **styles.get(label, {"lw": 0.8}))
+    target = paths.get("dense target")
+    if target is not None:  # the odometry can leave the building: frame on it
+        lo, hi = target.min(axis=0), target.max(axis=0)
+        pad = 0.15 * (hi - lo).max()
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{name}: last 40 % of the run, from its first pose")
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True

@@ -318,6 +318,7 @@ LOCALIZATION_FREIBURG = {
     "rel_trans_std_m": "std (m)",
     "rel_rot_deg": "rotation (deg)",
     "n_rel": "relations",
+    "ate_m": "ATE vs dense target (m)",
     "fit_s": "fit (s)",
     "ms_per_scan": "predict (ms/scan)",
     "online_p99_ms": "online p99 (ms/scan)",

@@ -67,7 +67,7 @@ from _harness import (  # noqa: E402
     machine_info,
     write_json,
 )
-from _plot import write_plot  # noqa: E402
+from _plot import write_plot, write_trajectories  # noqa: E402
 from _report import write_markdown  # noqa: E402
 
 SECTIONS = ("room", "intel", "optiodom", "speed", "scaling", "localization")
@@ -190,7 +190,7 @@ def _scaling(settings, state) -> dict:
 
 
 def _localization_section(settings, state) -> dict:
-    return _localization.section(settings)
+    return _localization.section(settings, state.setdefault("trajectories", {}))
 
 
 BUILDERS = {
@@ -266,6 +266,11 @@ def main(argv=None) -> dict:
     _, reason = attempt(write_plot, results, args.out / "accuracy.png")
     if reason:
         print(f"accuracy.png not written: {reason}", flush=True)
+    for name, paths in state.get("trajectories", {}).items():
+        target = args.out / f"localization_{name}.png"
+        _, reason = attempt(write_trajectories, name, paths, target)
+        if reason:
+            print(f"{target.name} not written: {reason}", flush=True)
     print(
         f"done in {results['meta']['wall_s']:.0f} s: {args.out}/results.md", flush=True
     )

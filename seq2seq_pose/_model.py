@@ -320,7 +320,9 @@ class PoseModel(BaseEstimator):
             }
         )
 
-    def predict(self, X, *, chunk_size=5000, progress=False) -> pd.DataFrame:
+    def predict(
+        self, X, *, chunk_size=5000, progress=False, start=None
+    ) -> pd.DataFrame:
         """Poses for every reference stamp of a recording.
 
         Parameters
@@ -339,6 +341,12 @@ class PoseModel(BaseEstimator):
             each chunk's counts) is shown once, with the number of repeats.
         progress : bool, default=False
             Show a tqdm progress bar over the chunks (if tqdm is installed).
+        start : array-like of shape (3,) or None, default=None
+            For a model that integrates motion (``make_model(preset="best")``):
+            the pose ``x, y, yaw`` (m, rad) of the first reference row, in the
+            frame of the training targets; None takes it from the recording's
+            ground truth (:meth:`start_pose`). A model of absolute poses (the
+            thesis networks) has no use for it, and refuses it.
 
         Returns
         -------
@@ -346,6 +354,19 @@ class PoseModel(BaseEstimator):
             ``stamp, x, y, yaw`` (metres, radians).
         """
         check_is_fitted(self)
+        if start is not None:
+            start = np.asarray(start, dtype=np.float64)
+            if start.shape != (3,) or not np.isfinite(start).all():
+                raise InvalidParameterError(
+                    "PoseModel.predict: start must be 3 finite numbers (x, y, "
+                    f"yaw in m, m, rad); got {start.tolist()!r}"
+                )
+            if not _from_start(getattr(self, "pose_", None)):
+                raise InvalidParameterError(
+                    "PoseModel.predict: start= is for models that integrate "
+                    "motion from a start pose (make_model(preset='best')); this "
+                    "model predicts absolute poses"
+                )
         if chunk_size is not None and (
             not isinstance(chunk_size, Integral)
             or isinstance(chunk_size, bool)
@@ -361,7 +382,8 @@ class PoseModel(BaseEstimator):
             # Integrated motion carries its state (the pose, the matcher's
             # map) from row to row: one pass, from the known start pose.
             frame = self.sync_.transform(topics)
-            start = self.start_pose(rec, frame[STAMP].iloc[0])
+            if start is None:
+                start = self.start_pose(rec, frame[STAMP].iloc[0])
             poses = self.pose_.predict(frame, start=start)
             return pd.DataFrame(
                 {

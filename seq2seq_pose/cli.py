@@ -120,6 +120,15 @@ def _build_parser() -> argparse.ArgumentParser:
         help="csv: stamp, x, y, yaw (m, rad); tum: timestamp tx ty tz qx qy qz "
         "qw; kitti: 12 numbers of the 3x4 pose matrix a line, no stamps",
     )
+    predict.add_argument(
+        "--start-pose",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "YAW"),
+        help="pose (m, m, rad) of the first scan, in the frame of the training "
+        "targets, for a model that integrates motion (preset best); default: the "
+        "recording's ground_truth topic if it has one, else the odometry",
+    )
     predict.add_argument("--quiet", action="store_true", help="no progress bar")
     predict.add_argument(
         "--force", action="store_true", help="replace an existing output"
@@ -718,9 +727,23 @@ def _predict(args) -> int:
     recording = _read(args.bag, bundle.get("topics"))
     inputs = bundle.get("inputs")
     if inputs and all(k in recording for k in inputs):
-        recording = {k: recording[k] for k in inputs}
+        # The ground truth, when the recording has one, gives a model that
+        # integrates motion its start pose (and the map its frame).
+        keep = [*inputs, *(["ground_truth"] if "ground_truth" in recording else [])]
+        recording = {k: recording[k] for k in keep}
     recording, window = _window(recording, args, args.bag)
-    poses = bundle["model"].predict(recording, progress=not args.quiet)
+    model = bundle["model"]
+    if args.start_pose is None:
+        poses = model.predict(recording, progress=not args.quiet)
+    else:
+        from sklearn.utils._param_validation import InvalidParameterError
+
+        try:
+            poses = model.predict(
+                recording, progress=not args.quiet, start=args.start_pose
+            )
+        except InvalidParameterError as exc:
+            raise CommandError(f"--start-pose: {exc}") from exc
     # --force was checked before the work (_output): replace what is there.
     if args.format == "tum":
         write_tum(out, poses, overwrite=True)

@@ -285,3 +285,17 @@ def test_a_failing_configuration_gives_an_error_row(bench_modules, monkeypatch):
     assert info == {"works": {"note": 1}}
     with pytest.raises(ValueError, match="twice"):
         peers.register("works", role="peer", summary="again")(works)
+
+
+def test_trajectory_plot_frames_the_target(tmp_path):
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        from _plot import write_trajectories
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    t = np.linspace(0, 2 * np.pi, 50)
+    circle = np.column_stack([np.cos(t), np.sin(t)])
+    paths = {"dense target": circle, "raw odometry": 100 * circle}
+    assert write_trajectories("demo", paths, tmp_path / "t.png")
+    assert (tmp_path / "t.png").stat().st_size > 0
+    assert not write_trajectories("demo", {}, tmp_path / "none.png")

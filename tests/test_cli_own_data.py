@@ -319,6 +319,24 @@ def test_fit_with_the_best_preset_from_the_recording(run_files, tmp_path, capsys
     assert status == 0, err
     frame = pd.read_csv(poses)
     assert list(frame.columns) == ["stamp", "x", "y", "yaw"] and len(frame) == 160
+    # A known start pose (where the robot was put down, in the map's frame).
+    status, out, err = main(
+        capsys, "predict", "--model", model, "--bag", run_files["bag"],
+        "--start-fraction", "0.6", "--out", poses, "--quiet", "--force",
+        "--start-pose", "1.0", "-2.0", "0.5",
+    )  # fmt: skip
+    assert status == 0, err
+    first = pd.read_csv(poses).iloc[0]
+    np.testing.assert_allclose(first[["x", "y", "yaw"]].to_numpy(float), [1, -2, 0.5])
+
+
+def test_start_pose_of_a_model_of_absolute_poses(fitted, run_files, tmp_path, capsys):
+    status, out, err = main(
+        capsys, "predict", "--model", fitted, "--bag", run_files["bag"],
+        "--out", tmp_path / "p.csv", "--quiet", "--start-pose", "0", "0", "0",
+    )  # fmt: skip
+    one_line_error(status, err, "--start-pose", "absolute poses")
+    assert not (tmp_path / "p.csv").exists()
 
 
 # ------------------------------------------------------------ bad input, one line
