@@ -18,7 +18,10 @@ what it selected by time-series CV on the training span) and each of its
 candidates forced alone (``pose__candidates=[name]``; the matcher settings
 are still chosen on the training span), including scan matching alone — the
 scan-to-local-map registration on small_gicp with no learning, the peer —
-and its GICP variant.
+and its GICP variant; on MIT CSAIL also ``make_model(preset="thesis")``, the
+faithful networks. Beside the relation error, the ATE against the dense
+target (no alignment, from the same start) keeps what the relation error
+averages away: one failed registration turns the rest of the run.
 """
 
 from __future__ import annotations
@@ -62,7 +65,12 @@ def _blind(recording: dict) -> dict:
     return out
 
 
+THESIS = "make_model preset=thesis"
+
+
 def _model(train: dict, method: str):
+    if method == THESIS:  # the faithful networks, absolute poses
+        return make_model(train, preset="thesis", random_state=0)
     model = make_model(train, preset="best")
     if method == "make_model preset=best":
         return model
@@ -88,7 +96,7 @@ def _fit_predict(train: dict, test: dict, method: str) -> tuple:
         "fit_s": round(fit_s, 2),
         "predict_s": round(predict_s, 2),
         "ms_per_scan": round(1e3 * predict_s / max(len(poses), 1), 3),
-        "selected": model.selected_,
+        "selected": getattr(model, "selected_", "n/a (no selection)"),
     }
     if method == "make_model preset=best":
         info.update(_online_latency(model, test))
@@ -289,7 +297,11 @@ def section(settings, trajectories=None) -> dict:
     duration = 600.0 if settings.mode == "full" else 300.0
     return {
         "intel": freiburg("intel", trajectories=trajectories),
-        "mit_csail": freiburg("mit_csail", trajectories=trajectories),
+        # The thesis networks on MIT CSAIL only: on Intel's 8169 training
+        # scans their fit alone takes over 10 minutes here.
+        "mit_csail": freiburg(
+            "mit_csail", (*METHODS, THESIS), trajectories=trajectories
+        ),
         "optiodom": optiodom(),
         "room": room(duration, settings.seed),
     }
