@@ -21,6 +21,8 @@ Examples
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -73,6 +75,29 @@ def angle_difference(a, b, degrees: bool = False):
     return wrap_angle(d, degrees)
 
 
+_TURN = 2.0 * math.pi
+
+
+def _wrap1(a: float) -> float:
+    # wrap_angle of one float, by the same formula (Python's % on floats is
+    # numpy's mod: the sign of the divisor).
+    return math.pi - (math.pi - a) % _TURN
+
+
+def _one(a, b) -> bool:
+    """Both single poses (float64 arrays of 3): the loops of the matcher, the
+    filters and streaming compose one pose at a time, where numpy's per-call
+    overhead is most of the cost; plain floats are several times faster."""
+    return (
+        type(a) is np.ndarray
+        and type(b) is np.ndarray
+        and a.shape == (3,)
+        and b.shape == (3,)
+        and a.dtype == np.float64
+        and b.dtype == np.float64
+    )
+
+
 def _poses(p) -> np.ndarray:
     p = np.asarray(p, dtype=np.float64)
     if p.shape[-1:] != (3,):
@@ -90,6 +115,11 @@ def compose(a, b) -> np.ndarray:
     >>> compose([0.0, 0.0, np.pi / 2], [1.0, 0.0, 0.0]).round(6).tolist()
     [0.0, 1.0, 1.570796]
     """
+    if _one(a, b):
+        ax, ay, at = a.tolist()
+        bx, by, bt = b.tolist()
+        c, s = math.cos(at), math.sin(at)
+        return np.array([ax + c * bx - s * by, ay + s * bx + c * by, _wrap1(at + bt)])
     a, b = _poses(a), _poses(b)
     c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
     x = a[..., 0] + c * b[..., 0] - s * b[..., 1]
@@ -120,6 +150,14 @@ def relative(a, b) -> np.ndarray:
     >>> relative([1.0, 1.0, np.pi / 2], [1.0, 2.0, np.pi]).round(6).tolist()
     [1.0, 0.0, 1.570796]
     """
+    if _one(a, b):
+        ax, ay, at = a.tolist()
+        bx, by, bt = b.tolist()
+        # Huge or non-finite angles take the general path (its overflow care).
+        if abs(at) < 1e300 and abs(bt) < 1e300:
+            c, s = math.cos(at), math.sin(at)
+            dx, dy = bx - ax, by - ay
+            return np.array([c * dx + s * dy, -s * dx + c * dy, _wrap1(bt - at)])
     a, b = _poses(a), _poses(b)
     c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
     dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]

@@ -61,6 +61,26 @@ def test_integrate_inverts_increments():
     )
 
 
+def test_single_poses_compose_exactly_as_arrays_of_them():
+    # compose/relative take a float path for two single poses (the matcher's
+    # and the filters' loops): it must give the vectorized results bit for bit.
+    rng = np.random.default_rng(7)
+    a, b = rng.normal(0, 5, (500, 3)), rng.normal(0, 5, (500, 3))
+    a[:, 2], b[:, 2] = rng.uniform(-10, 10, 500), rng.uniform(-10, 10, 500)
+    a[0, 2], b[0, 2] = np.pi, -np.pi  # the wrap's edge
+    for f in (geometry.compose, geometry.relative):
+        one = np.array([f(p, q) for p, q in zip(a, b)])
+        np.testing.assert_array_equal(one, f(a, b))
+    assert (
+        geometry.relative(np.array([0, 0, 1e308]), np.array([0, 0, -1e308]))[2]
+        == (
+            geometry.relative(np.array([[0, 0, 1e308]]), np.array([[0, 0, -1e308]]))[
+                0, 2
+            ]
+        )
+    )
+
+
 def test_compose_inverse_is_identity():
     p = np.array([[1.0, -2.0, 2.5], [0.3, 0.1, -3.0]])
     np.testing.assert_allclose(
