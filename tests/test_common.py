@@ -92,7 +92,10 @@ ODOMETRY_COLUMNS = (
     "feeds an unnamed array"
 )
 UNFITTED = "predict before fit raises AttributeError (estimator_), not NotFittedError"
-THREE_ARRAYS = "fit(odometry, measurements, truth) takes three pose arrays, not (X, y)"
+POSE_TOPICS = (
+    "reads the odometry and measurement topics of a synchronized frame by "
+    "name, the check feeds an unnamed array"
+)
 RECORDING = "takes a recording (dict of topic frames), not an array"
 FRAME_OR_RECORDING = {
     "SelectColumns": _same(
@@ -192,7 +195,7 @@ FRAME_OR_RECORDING = {
         },
     ),
     "PoseFusion": _same(
-        THREE_ARRAYS,
+        POSE_TOPICS,
         [
             "check_complex_data",
             "check_dict_unchanged",
@@ -207,7 +210,6 @@ FRAME_OR_RECORDING = {
             "check_estimators_overwrite_params",
             "check_estimators_pickle",
             "check_f_contiguous_array_estimator",
-            "check_fit1d",
             "check_fit2d_1feature",
             "check_fit2d_1sample",
             "check_fit2d_predict1d",
@@ -313,8 +315,8 @@ ESTIMATORS = [
     Seq2SeqPositionTranslator(**POSITION_TINY),
     MedianSlopeFilter(LinearRegression(), median_window=1, slope_window=1),
     MedianSlopeFilter(LinearRegression()),
-    PoseFusion(),
     OdometryRelative(LinearRegression(), base=("x0",)),
+    PoseFusion(),
     PoseModel(),
     # Synchronized frames only (two_d_array=False in their tags): the checks
     # that feed arrays are skipped, the API checks run.

@@ -84,7 +84,7 @@ def fitted(data):
     truth = make_truth(2000)
     odom = make_odometry(truth, seed=11)
     meas, _, _ = make_measurements(truth, seed=12)
-    return PoseFusion().fit(odom, meas, truth)
+    return PoseFusion().fit_poses(odom, meas, truth)
 
 
 @pytest.fixture(scope="module")
@@ -356,11 +356,11 @@ def test_manual_noise_is_used_and_needs_no_fit(data):
     assert est.__sklearn_tags__().requires_fit is False
     poses = est.filter(data["odom"][:200], data["meas"][:200])
     assert poses.shape == (200, 3)
-    fitted = clone(est).fit(data["odom"], data["meas"], data["truth"])
+    fitted = clone(est).fit_poses(data["odom"], data["meas"], data["truth"])
     np.testing.assert_array_equal(fitted.measurement_std_, MEAS_STD)
     np.testing.assert_array_equal(fitted.odometry_std_, ODOM_STD)
     # only the missing one is fitted
-    half = PoseFusion(measurement_std=MEAS_STD).fit(
+    half = PoseFusion(measurement_std=MEAS_STD).fit_poses(
         data["odom"], data["meas"], data["truth"]
     )
     np.testing.assert_array_equal(half.measurement_std_, MEAS_STD)
@@ -373,15 +373,15 @@ def test_fit_with_groups(data):
     truth, meas = data["truth"][:2000] + shift, data["meas"][:2000] + shift
     odom = data["odom"][:2000] - 0.6 * shift
     groups = np.repeat(["a", "b"], 1000)
-    with_groups = PoseFusion().fit(odom, meas, truth, groups=groups)
-    alone = PoseFusion().fit(
+    with_groups = PoseFusion().fit_poses(odom, meas, truth, groups=groups)
+    alone = PoseFusion().fit_poses(
         data["odom"][:2000], data["meas"][:2000], data["truth"][:2000]
     )
     np.testing.assert_allclose(with_groups.measurement_std_, alone.measurement_std_)
     ratio = with_groups.odometry_std_[:2, 0] / alone.odometry_std_[:2, 0]
     np.testing.assert_allclose(ratio, 1.0, rtol=0.05)
     # without groups the 80 m jump would be read as odometry error
-    assert PoseFusion().fit(odom, meas, truth).odometry_std_[0, 0] > 0.3
+    assert PoseFusion().fit_poses(odom, meas, truth).odometry_std_[0, 0] > 0.3
 
 
 # --------------------------------------------------------------------------
@@ -404,7 +404,7 @@ def monarch_poses(trajectory, seed, noise_seed):
 
 
 def test_on_the_monarch_simulator():
-    est = PoseFusion().fit(*monarch_poses("train", 0, 10)[:3])
+    est = PoseFusion().fit_poses(*monarch_poses("train", 0, 10)[:3])
     odom, meas, truth, spikes = monarch_poses("test", 1, 11)
     smooth = est.fuse(odom, meas)
     filt = est.set_params(mode="filter").fuse(odom, meas)
@@ -438,7 +438,9 @@ def test_shape_mismatch_names_the_arguments(data, fitted):
     with pytest.raises(RecordingError, match="measurements must have shape"):
         fitted.filter(data["odom"][:100], data["meas"][:100, :2])
     with pytest.raises(RecordingError, match="truth 10"):
-        PoseFusion().fit(data["odom"][:100], data["meas"][:100], data["truth"][:10])
+        PoseFusion().fit_poses(
+            data["odom"][:100], data["meas"][:100], data["truth"][:10]
+        )
     with pytest.raises(RecordingError, match="groups must have shape"):
         fitted.filter(data["odom"][:100], data["meas"][:100], groups=np.zeros(3))
     with pytest.raises(RecordingError, match="initial_pose"):
@@ -459,7 +461,7 @@ def test_non_finite_inputs_raise(data, fitted):
     truth = data["truth"][:100].copy()
     truth[0, 0] = np.nan
     with pytest.raises(RecordingError, match="truth has 1 non-finite"):
-        PoseFusion().fit(data["odom"][:100], data["meas"][:100], truth)
+        PoseFusion().fit_poses(data["odom"][:100], data["meas"][:100], truth)
 
 
 @pytest.mark.parametrize(
@@ -481,7 +483,7 @@ def test_bad_parameters(data, params, match):
     with pytest.raises(InvalidParameterError, match=match):
         est.filter(data["odom"][:50], data["meas"][:50])
     with pytest.raises(InvalidParameterError, match=match):
-        est.fit(data["odom"][:50], data["meas"][:50], data["truth"][:50])
+        est.fit_poses(data["odom"][:50], data["meas"][:50], data["truth"][:50])
 
 
 def test_not_fitted(data):
@@ -513,8 +515,8 @@ def test_linear_correction_learns_the_odometry_scale_errors(data):
     truth = make_truth(2000)
     odom = make_odometry(truth, std=ODOM_STD * 0.1, seed=11)
     meas, _, _ = make_measurements(truth, seed=12)
-    plain = PoseFusion().fit(odom, meas, truth)
-    corrected = PoseFusion(odometry_correction="linear").fit(odom, meas, truth)
+    plain = PoseFusion().fit_poses(odom, meas, truth)
+    corrected = PoseFusion(odometry_correction="linear").fit_poses(odom, meas, truth)
     np.testing.assert_array_equal(plain.odometry_matrix_, np.eye(3))
     # true increments = odometry increments / (1 + bias), per component (the
     # lateral one only roughly: it is fitted on 1 s arcs, where it mixes in
@@ -546,13 +548,13 @@ def test_no_correction_without_fit():
         ),
     )
     with pytest.raises(InvalidParameterError, match="'odometry_correction'"):
-        PoseFusion(odometry_correction="affine").fit(truth, truth, truth)
+        PoseFusion(odometry_correction="affine").fit_poses(truth, truth, truth)
 
 
 def test_correct_odometry_is_calibrated_dead_reckoning(data):
     truth = make_truth(2000)
     odom = make_odometry(truth, std=ODOM_STD * 0.1, seed=11)
-    fusion = PoseFusion(odometry_correction="linear").fit(odom, truth, truth)
+    fusion = PoseFusion(odometry_correction="linear").fit_poses(odom, truth, truth)
     test_odom = make_odometry(data["truth"], std=ODOM_STD * 0.1)
     start = data["truth"][0]
     corrected = fusion.correct_odometry(test_odom, initial_pose=start)
@@ -568,3 +570,146 @@ def test_correct_odometry_is_calibrated_dead_reckoning(data):
         PoseFusion(measurement_std=MEAS_STD, odometry_std=ODOM_STD).correct_odometry(
             test_odom
         )
+
+
+# --------------------------------------------------------------------------
+# the frame face: fit(X, y), predict(X), score(X, y) in pipelines and searches
+# --------------------------------------------------------------------------
+POSE = ("x", "y", "yaw")
+
+
+def as_frame(odom, meas, odometry="odom", measurements="network"):
+    """A synchronized frame holding the odometry and the measurements as topics."""
+    columns = [f"{odometry}.{f}" for f in POSE] + [f"{measurements}.{f}" for f in POSE]
+    return pd.DataFrame(np.hstack([odom, meas]), columns=columns)
+
+
+def test_the_frame_face_gives_the_poses_of_the_array_face(data):
+    X = as_frame(data["odom"][:2000], data["meas"][:2000])
+    truth = data["truth"][:2000]
+    on_frame = PoseFusion(odometry_correction="linear").fit(X, truth)
+    on_arrays = PoseFusion(odometry_correction="linear").fit_poses(
+        data["odom"][:2000], data["meas"][:2000], truth
+    )
+    for name in ("measurement_std_", "odometry_std_", "odometry_matrix_"):
+        np.testing.assert_array_equal(getattr(on_frame, name), getattr(on_arrays, name))
+    np.testing.assert_array_equal(
+        on_frame.predict(X), on_arrays.filter(data["odom"][:2000], data["meas"][:2000])
+    )
+    assert on_frame.n_features_in_ == 6
+    assert list(on_frame.feature_names_in_) == list(X.columns)
+    # an array fit forgets the frame of an earlier fit
+    assert not hasattr(
+        on_frame.fit_poses(data["odom"], data["meas"], data["truth"]),
+        "feature_names_in_",
+    )
+
+
+def test_the_frame_face_reads_the_topics_named_by_its_parameters(data, fitted):
+    odom, meas = data["odom"][:300], data["meas"][:300]
+    X = as_frame(odom, meas, odometry="wheels", measurements="net")
+    est = clone(fitted).set_params(odometry="wheels", measurements="net")
+    est.fit(X, data["truth"][:300])
+    np.testing.assert_array_equal(est.predict(X), est.filter(odom, meas))
+    # an odometry topic straight out of SyncTopics has a quaternion, no yaw
+    quat = X.drop(columns="wheels.yaw").assign(
+        **{
+            "wheels.qx": 0.0,
+            "wheels.qy": 0.0,
+            "wheels.qz": np.sin(odom[:, 2] / 2),
+            "wheels.qw": np.cos(odom[:, 2] / 2),
+        }
+    )
+    np.testing.assert_allclose(est.predict(quat), est.predict(X), atol=1e-9)
+
+
+def test_the_frame_face_names_what_is_missing(data, fitted):
+    X = as_frame(data["odom"][:100], data["meas"][:100])
+    with pytest.raises(RecordingError, match=r"measurements \(topic 'net'\).*net\.x"):
+        clone(fitted).set_params(measurements="net").fit(X, data["truth"][:100])
+    with pytest.raises(RecordingError, match="odometry.*'odom.yaw'"):
+        fitted.predict(X.drop(columns="odom.yaw"))
+    with pytest.raises(RecordingError, match="pandas.DataFrame.*fit_poses"):
+        fitted.predict(X.to_numpy())
+    with pytest.raises(RecordingError, match="column 'network.x'"):
+        fitted.predict(X.assign(**{"network.x": "a"}))
+    with pytest.raises(RecordingError, match="y must have shape"):
+        PoseFusion().fit(X, data["truth"][:100, :2])
+    with pytest.raises(RecordingError, match="requires y"):
+        PoseFusion().fit(X, None)
+
+
+def test_score_is_the_negative_pose_error(data, fitted):
+    X = as_frame(data["odom"][:1000], data["meas"][:1000])
+    truth = data["truth"][:1000]
+    poses = fitted.predict(X)
+    err = poses - truth
+    expected = np.sqrt(np.mean(err[:, 0] ** 2 + err[:, 1] ** 2)) + np.sqrt(
+        np.mean(angle_difference(poses[:, 2], truth[:, 2]) ** 2)
+    )
+    assert fitted.score(X, truth) == pytest.approx(-expected)
+    # the gate keeps the spikes out: a better score
+    assert fitted.score(X, truth) > configured(fitted, gating=None).score(X, truth)
+    # a yaw of pi against -pi is no error
+    turned = truth.copy()
+    turned[:, 2] = np.where(turned[:, 2] > 0, turned[:, 2] - 2 * np.pi, turned[:, 2])
+    assert fitted.score(X, turned) == pytest.approx(fitted.score(X, truth))
+    weights = np.r_[np.ones(500), np.zeros(500)]
+    first = np.sqrt(np.mean(err[:500, 0] ** 2 + err[:500, 1] ** 2)) + np.sqrt(
+        np.mean(angle_difference(poses[:500, 2], truth[:500, 2]) ** 2)
+    )
+    assert fitted.score(X, truth, sample_weight=weights) == pytest.approx(-first)
+
+
+def test_fitted_in_a_grid_search_over_a_pipeline():
+    from sklearn.model_selection import GridSearchCV, TimeSeriesSplit
+    from sklearn.pipeline import Pipeline
+
+    from seq2seq_pose import SelectColumns
+
+    run = make_monarch_run(duration=60.0, random_state=3)
+    X = SyncTopics(
+        reference="scan2", topics=["scan2", "odom", "ground_truth"], method="linear"
+    ).fit_transform(run)
+    truth = X[["ground_truth.x", "ground_truth.y", "ground_truth.yaw"]].to_numpy()
+    # Stand-in for a network's predictions: the truth, noisy, with spikes.
+    meas, _, _ = make_measurements(truth, seed=5)
+    for field, values in zip(POSE, meas.T):
+        X[f"network.{field}"] = values
+    pipe = Pipeline(
+        [
+            # only what the fusion reads: no ground truth reaches it
+            ("select", SelectColumns(features=["odom.*", "network.*"])),
+            ("fusion", PoseFusion()),
+        ]
+    )
+    search = GridSearchCV(
+        pipe,
+        {"fusion__mode": ["filter", "smooth"], "fusion__gating": ["reject", None]},
+        cv=TimeSeriesSplit(n_splits=2),
+    )
+    search.fit(X, truth)
+    assert np.isfinite(search.cv_results_["mean_test_score"]).all()
+    assert search.best_params_["fusion__gating"] == "reject"  # the spikes
+    poses = search.predict(X)
+    assert poses.shape == (len(X), 3)
+    refit = clone(pipe).set_params(**search.best_params_).fit(X, truth)
+    np.testing.assert_array_equal(poses, refit.predict(X))
+    assert position_rmse(truth, poses) < 0.5 * position_rmse(truth, meas)
+    assert search.score(X, truth) == pytest.approx(
+        search.best_estimator_.score(X, truth)
+    )
+
+
+def test_a_pose_fusion_saved_without_the_topic_parameters_loads(fitted, data):
+    # what a model file written before the frame face holds
+    state = fitted.__getstate__()
+    del state["odometry"], state["measurements"]
+    old = PoseFusion.__new__(PoseFusion)
+    old.__setstate__(state)
+    assert old.get_params()["odometry"] == "odom"
+    assert old.get_params()["measurements"] == "network"
+    np.testing.assert_array_equal(
+        old.filter(data["odom"][:200], data["meas"][:200]),
+        fitted.filter(data["odom"][:200], data["meas"][:200]),
+    )

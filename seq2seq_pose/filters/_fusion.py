@@ -77,16 +77,30 @@ Smoother
 
 Fitting
 -------
-:meth:`PoseFusion.fit` estimates the noise from training poses with their
-ground truth: ``measurement_std_`` as the robust standard deviation
-(1.4826 x the median absolute deviation) of ``measurement - truth`` per axis,
-which the spikes do not inflate; ``odometry_std_`` by non-negative least
-squares of the squared errors of the odometry increments (against the truth's
-increments) on ``d**2``, ``dyaw**2`` and 1, per component, refitted once
-without the errors beyond 5 standard deviations. A systematic odometry error
-(a scale error, slip) enters the fitted coefficients as noise, which is what
-keeps the filter consistent when the odometry drifts. Either can be set by hand
-instead (the parameter, not None, is used as it is).
+:meth:`PoseFusion.fit` (:meth:`PoseFusion.fit_poses` on arrays) estimates the
+noise from training poses with their ground truth: ``measurement_std_`` as
+the robust standard deviation (1.4826 x the median absolute deviation) of
+``measurement - truth`` per axis, which the spikes do not inflate;
+``odometry_std_`` by non-negative least squares of the squared errors of the
+odometry increments (against the truth's increments) on ``d**2``,
+``dyaw**2`` and 1, per component, refitted once without the errors beyond 5
+standard deviations. A systematic odometry error (a scale error, slip) enters
+the fitted coefficients as noise, which is what keeps the filter consistent
+when the odometry drifts. Either can be set by hand instead (the parameter,
+not None, is used as it is).
+
+Two faces
+---------
+On frames, as the last step of a :class:`~sklearn.pipeline.Pipeline` or in
+:class:`~sklearn.model_selection.GridSearchCV`: ``fit(X, y)``,
+``predict(X)`` and ``score(X, y)``, where ``X`` is a synchronized frame with
+the odometry topic (``"{odometry}.x"``, ``"{odometry}.y"`` and
+``"{odometry}.yaw"`` or its quaternion) and the measurement topic
+(``"{measurements}.x"``, ``.y``, ``.yaw``) and ``y`` the true poses. On
+arrays of ``x, y, yaw`` rows: :meth:`~PoseFusion.fit_poses`,
+:meth:`~PoseFusion.filter`, :meth:`~PoseFusion.fuse` (with covariances and
+the gating diagnostics) and :meth:`~PoseFusion.correct_odometry`. Both faces
+run the same code on the same arrays, so they give the same poses.
 
 Why not a filtering library
 ---------------------------
@@ -135,6 +149,8 @@ from sklearn.utils._param_validation import (
 from sklearn.utils.validation import check_is_fitted
 
 from .. import geometry
+from .._angles import quat_to_yaw
+from .._validation import QUAT_FIELDS, column, real_values, require_columns
 from .._warnings import external_stacklevel
 from ..exceptions import DataWarning, RecordingError
 from ..geometry import wrap_angle
@@ -253,6 +269,25 @@ class FusionResult(NamedTuple):
     nis: np.ndarray
 
 
+def _frame_poses(X, topic: str, name: str, allow_nan: bool = False) -> np.ndarray:
+    """The ``x, y, yaw`` of ``topic`` in a synchronized frame, as checked poses.
+
+    Yaw is the ``"{topic}.yaw"`` column (radians, the data model's unit) or,
+    without it, the yaw of the topic's quaternion: a frame straight out of
+    :class:`~seq2seq_pose.SyncTopics` has the quaternion of the odometry.
+    """
+    xy = [column(topic, "x"), column(topic, "y")]
+    yaw = column(topic, "yaw")
+    quat = [column(topic, q) for q in QUAT_FIELDS]
+    has_quat = yaw not in X.columns and all(q in X.columns for q in quat)
+    needed = xy + (quat if has_quat else [yaw])
+    require_columns(X, needed, f"PoseFusion {name} (topic {topic!r})")
+    values = [real_values(X[c], f"PoseFusion: column {c!r}") for c in needed]
+    if has_quat:
+        values = [*values[:2], quat_to_yaw(*values[2:])]
+    return _as_poses(np.column_stack(values), f"{name} ({topic!r})", allow_nan)
+
+
 # --------------------------------------------------------------------------
 # the estimator
 # --------------------------------------------------------------------------
@@ -269,8 +304,28 @@ class PoseFusion(BaseEstimator):
     hand, and the output keeps the odometry's local accuracy. The model, the
     gating and the fit are described in the module :mod:`seq2seq_pose.filters._fusion`.
 
+    It has two faces. On a synchronized frame it is a scikit-learn estimator,
+    ``fit(X, y)`` / ``predict(X)`` / ``score(X, y)``, the last step of a
+    :class:`~sklearn.pipeline.Pipeline` whose parameters
+    :class:`~sklearn.model_selection.GridSearchCV` can search: ``X`` holds
+    the odometry and the measurements as the topics ``odometry`` and
+    ``measurements``, ``y`` the true poses. On arrays of poses,
+    :meth:`fit_poses`, :meth:`filter` and :meth:`fuse` do the same.
+
     Parameters
     ----------
+    odometry : str, default="odom"
+        Odometry topic of the frame: the columns ``"{odometry}.x"``,
+        ``"{odometry}.y"`` and ``"{odometry}.yaw"`` (radians) or, without a
+        yaw column, the quaternion ``"{odometry}.qx"`` ... ``"{odometry}.qw"``
+        (as :class:`~seq2seq_pose.SyncTopics` gives it). Only its increments
+        are used, so its frame does not matter. The array face ignores it.
+    measurements : str, default="network"
+        Topic of the absolute pose measurements in the frame (the network's
+        poses): the columns ``"{measurements}.x"``, ``"{measurements}.y"`` and
+        ``"{measurements}.yaw"``, yaw in radians (``np.radians`` of the
+        degrees of the orientation network). NaN marks a missing
+        measurement. The array face ignores it.
     mode : {"smooth", "filter"}, default="smooth"
         ``"filter"``: causal, each output uses the rows up to it (online).
         ``"smooth"``: the RTS smoother, each output uses every row (offline).
@@ -322,6 +377,11 @@ class PoseFusion(BaseEstimator):
         corrected: a large value says the network is biased).
     n_samples_fit_ : int
         Rows seen in :meth:`fit`.
+    n_features_in_ : int
+        Columns of the frame seen in :meth:`fit` (not set by
+        :meth:`fit_poses`).
+    feature_names_in_ : ndarray of str
+        Their names (not set by :meth:`fit_poses`).
 
     See Also
     --------
@@ -329,7 +389,15 @@ class PoseFusion(BaseEstimator):
 
     Notes
     -----
-    :meth:`filter` needs no fit when both noise parameters are given.
+    :meth:`predict`, :meth:`filter` and :meth:`fuse` need no fit when both
+    noise parameters are given.
+
+    In :class:`~sklearn.model_selection.GridSearchCV`, split the rows with
+    :class:`~sklearn.model_selection.TimeSeriesSplit`: rows are time steps,
+    and every training fold should be one stretch of them. Shuffled rows have
+    no odometry increments to speak of, and the training rows of ``KFold``
+    (the default) join the rows before and after its test block, a jump that
+    the noise fit would take for an odometry error.
 
     Examples
     --------
@@ -337,6 +405,7 @@ class PoseFusion(BaseEstimator):
     own frame (it drifts), noisy measurements:
 
     >>> import numpy as np
+    >>> import pandas as pd
     >>> from seq2seq_pose.geometry import increments, integrate
     >>> rng = np.random.default_rng(0)
     >>> t = np.linspace(0, 6 * np.pi, 600)
@@ -344,18 +413,31 @@ class PoseFusion(BaseEstimator):
     >>> truth[:, 2] = np.angle(np.exp(1j * truth[:, 2]))
     >>> odom = integrate([0.0, 0.0, 0.0], increments(truth) * [1.03, 1.0, 1.02])
     >>> meas = truth + rng.normal(0, [0.1, 0.1, 0.05], truth.shape)
-    >>> fusion = PoseFusion().fit(odom, meas, truth)
+
+    On a frame, the odometry and the measurements as topics:
+
+    >>> X = pd.DataFrame(np.hstack([odom, meas]), columns=[
+    ...     "odom.x", "odom.y", "odom.yaw", "network.x", "network.y", "network.yaw"])
+    >>> fusion = PoseFusion().fit(X, truth)
     >>> fusion.measurement_std_.round(2).tolist()
     [0.09, 0.1, 0.05]
     >>> fusion.odometry_std_[[0, 2], [0, 1]].round(2).tolist()  # x/m, yaw/rad
     [0.03, 0.02]
     >>> def error(p):
     ...     return round(float(np.sqrt(np.mean((p[:, :2] - truth[:, :2]) ** 2) * 2)), 2)
-    >>> error(meas), error(fusion.filter(odom, meas))
+    >>> error(meas), error(fusion.predict(X))
     (0.14, 0.05)
+
+    The same on arrays of poses:
+
+    >>> same = PoseFusion().fit_poses(odom, meas, truth)
+    >>> bool(np.array_equal(same.filter(odom, meas), fusion.predict(X)))
+    True
     """
 
     _parameter_constraints: dict = {
+        "odometry": [str],
+        "measurements": [str],
         "mode": [StrOptions({"filter", "smooth"})],
         "measurement_std": ["array-like", None],
         "odometry_std": ["array-like", None],
@@ -368,6 +450,8 @@ class PoseFusion(BaseEstimator):
     def __init__(
         self,
         *,
+        odometry="odom",
+        measurements="network",
         mode="smooth",
         measurement_std=None,
         odometry_std=None,
@@ -376,6 +460,8 @@ class PoseFusion(BaseEstimator):
         reset_after=10,
         odometry_correction=None,
     ):
+        self.odometry = odometry
+        self.measurements = measurements
         self.mode = mode
         self.measurement_std = measurement_std
         self.odometry_std = odometry_std
@@ -384,10 +470,145 @@ class PoseFusion(BaseEstimator):
         self.reset_after = reset_after
         self.odometry_correction = odometry_correction
 
-    # -- fitting ------------------------------------------------------------
+    def __setstate__(self, state):
+        # A PoseFusion saved before the frame face had no topic parameters;
+        # it loads with their defaults (its array face never reads them).
+        state.setdefault("odometry", "odom")
+        state.setdefault("measurements", "network")
+        super().__setstate__(state)
+
+    # -- the frame face -------------------------------------------------------
+    def _frame(self, X):
+        """Odometry and measurement poses of a synchronized frame."""
+        if not isinstance(X, pd.DataFrame):
+            raise RecordingError(
+                "PoseFusion needs a synchronized pandas.DataFrame with the topics "
+                f"{self.odometry!r} and {self.measurements!r}, got "
+                f"{type(X).__name__}; on arrays of poses use fit_poses, filter "
+                "or fuse"
+            )
+        return (
+            _frame_poses(X, self.odometry, "odometry"),
+            _frame_poses(X, self.measurements, "measurements", allow_nan=True),
+        )
+
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, odometry, measurements, truth, groups=None):
-        """Estimate the noise levels from training poses and their ground truth.
+    def fit(self, X, y, groups=None):
+        """Estimate the noise levels from a synchronized frame and its true poses.
+
+        Parameters
+        ----------
+        X : pandas.DataFrame
+            Synchronized frame, rows in time order, with the ``odometry`` and
+            the ``measurements`` topics (see the parameters).
+        y : array-like of shape (n_samples, 3) or DataFrame
+            True poses ``x, y, yaw`` (radians) on the rows of ``X``, in the
+            measurements' frame; a DataFrame is read by its ``x, y, yaw``
+            columns.
+        groups : array-like of shape (n_samples,), default=None
+            Recording of each row: no increment is taken across recordings.
+
+        Returns
+        -------
+        self : PoseFusion
+        """
+        if y is None:  # worded as scikit-learn's own check expects
+            raise RecordingError(
+                "PoseFusion requires y to be passed, but the target y is None: "
+                "give the true poses x, y, yaw of the rows of X"
+            )
+        odom, meas = self._frame(X)
+        self._fit(odom, meas, _as_poses(y, "y"), groups)
+        self.n_features_in_ = X.shape[1]
+        self.feature_names_in_ = np.asarray(X.columns, dtype=object)
+        return self
+
+    def predict(self, X, groups=None, *, initial_pose=None) -> np.ndarray:
+        """Fused poses of a synchronized frame: filtered (causal) or smoothed.
+
+        Parameters
+        ----------
+        X : pandas.DataFrame
+            Synchronized frame, rows in time order, with the ``odometry`` and
+            the ``measurements`` topics. NaN in ``"{measurements}.x"`` or
+            ``.y`` skips the position update of the row, NaN in ``.yaw`` its
+            yaw update.
+        groups : array-like of shape (n_samples,), default=None
+            Recording of each row: the filter restarts for each group.
+        initial_pose : array-like of shape (3,) or (n_groups, 3), default=None
+            Start pose of each sequence (groups in sorted order), with the
+            measurement covariance. None: the first complete measurement.
+
+        Returns
+        -------
+        poses : ndarray of shape (n_samples, 3)
+            ``x, y, yaw`` (yaw in radians, wrapped into (-pi, pi]).
+        """
+        return self._run(lambda: self._frame(X), groups, initial_pose, False).poses
+
+    def score(self, X, y, groups=None, sample_weight=None) -> float:
+        """Negative pose error of :meth:`predict`: greater is better.
+
+        The position RMSE (m) plus the RMSE of the wrapped yaw error (rad),
+        negated, so that :class:`~sklearn.model_selection.GridSearchCV`
+        maximizes it as it does scikit-learn's ``neg_*`` scorers. One radian
+        weighs as much as one metre, as in
+        :func:`~seq2seq_pose.localization.relation_score`. The coefficient of
+        determination of :class:`~sklearn.base.RegressorMixin` is not used:
+        it would treat a yaw of 179 deg against -179 deg as an error of
+        358 deg. Rows without an estimate (``mode="filter"`` before the first
+        measurement) are left out.
+
+        Parameters
+        ----------
+        X : pandas.DataFrame
+            As in :meth:`predict`.
+        y : array-like of shape (n_samples, 3) or DataFrame
+            True poses ``x, y, yaw`` (radians).
+        groups : array-like of shape (n_samples,), default=None
+            As in :meth:`predict`.
+        sample_weight : array-like of shape (n_samples,), default=None
+            Weight of each row in the means.
+
+        Returns
+        -------
+        score : float
+            ``-(position RMSE + yaw RMSE)``; 0 for a perfect estimate.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> X = pd.DataFrame({"odom.x": [0.0, 1.0, 2.0], "odom.y": 0.0,
+        ...                   "odom.yaw": 0.0, "network.x": [0.0, 1.0, 2.0],
+        ...                   "network.y": 0.0, "network.yaw": 0.0})
+        >>> fusion = PoseFusion(measurement_std=[0.1, 0.1, 0.1],
+        ...                     odometry_std=np.full((3, 3), 0.01))
+        >>> fusion.score(X, [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+        -0.0
+        """
+        poses = self.predict(X, groups)
+        true = _as_poses(y, "y")
+        _same_length({"X": poses, "y": true})
+        w = np.ones(len(true)) if sample_weight is None else np.asarray(sample_weight)
+        if w.shape != (len(true),):
+            raise RecordingError(
+                f"sample_weight must have shape ({len(true)},), got {w.shape}"
+            )
+        ok = np.isfinite(poses).all(axis=1) & (w > 0)
+        if not ok.any():
+            return -np.inf
+        err = _pose_errors(poses[ok], true[ok])
+        position = np.average(err[:, 0] ** 2 + err[:, 1] ** 2, weights=w[ok])
+        yaw = np.average(err[:, 2] ** 2, weights=w[ok])
+        return -float(np.sqrt(position) + np.sqrt(yaw))
+
+    # -- the array face -------------------------------------------------------
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit_poses(self, odometry, measurements, truth, groups=None):
+        """Estimate the noise levels from arrays of training poses and the truth.
+
+        The array face of :meth:`fit`: the same fit, on poses instead of a
+        frame.
 
         Parameters
         ----------
@@ -404,10 +625,28 @@ class PoseFusion(BaseEstimator):
         Returns
         -------
         self : PoseFusion
+
+        Examples
+        --------
+        >>> odom = np.zeros((30, 3))
+        >>> odom[:, 0] = 0.1 * np.arange(30)
+        >>> fusion = PoseFusion().fit_poses(odom, odom, odom)
+        >>> fusion.n_samples_fit_
+        30
         """
-        odom = _as_poses(odometry, "odometry")
-        meas = _as_poses(measurements, "measurements", allow_nan=True)
-        true = _as_poses(truth, "truth")
+        self._fit(
+            _as_poses(odometry, "odometry"),
+            _as_poses(measurements, "measurements", allow_nan=True),
+            _as_poses(truth, "truth"),
+            groups,
+        )
+        # A frame seen by an earlier fit says nothing about these arrays.
+        for name in ("n_features_in_", "feature_names_in_"):
+            self.__dict__.pop(name, None)
+        return self
+
+    def _fit(self, odom, meas, true, groups):
+        """The fit on checked poses, shared by both faces."""
         n = _same_length({"odometry": odom, "measurements": meas, "truth": true})
         rows = _group_rows(groups, n)
         if n - len(rows) < 3:
@@ -463,9 +702,9 @@ class PoseFusion(BaseEstimator):
             return self.measurement_std_, self.odometry_std_
         if self.measurement_std is None or self.odometry_std is None:
             raise NotFittedError(
-                "This PoseFusion instance is not fitted yet: call fit(odometry, "
-                "measurements, truth), or give both measurement_std and "
-                "odometry_std"
+                "This PoseFusion instance is not fitted yet: call fit(X, y) or "
+                "fit_poses(odometry, measurements, truth), or give both "
+                "measurement_std and odometry_std"
             )
         return (
             _check_std(self.measurement_std, "measurement_std", (3,), True),
@@ -495,7 +734,8 @@ class PoseFusion(BaseEstimator):
         >>> odom = np.zeros((30, 3))
         >>> odom[:, 0] = 0.11 * np.arange(30)
         >>> truth = odom / 1.1
-        >>> fusion = PoseFusion(odometry_correction="linear").fit(odom, truth, truth)
+        >>> fusion = PoseFusion(odometry_correction="linear").fit_poses(
+        ...     odom, truth, truth)
         >>> fusion.correct_odometry(odom)[[1, -1], 0].round(6).tolist()
         [0.1, 2.9]
         """
@@ -508,9 +748,10 @@ class PoseFusion(BaseEstimator):
             start, geometry.increments(odom) @ self.odometry_matrix_
         )
 
-    # -- filtering ----------------------------------------------------------
     def filter(self, odometry, measurements, groups=None, *, initial_pose=None):
-        """Fused poses: the filtered (causal) or smoothed trajectory.
+        """Fused poses of arrays: the filtered (causal) or smoothed trajectory.
+
+        The array face of :meth:`predict`.
 
         Parameters
         ----------
@@ -532,7 +773,8 @@ class PoseFusion(BaseEstimator):
         -------
         poses : ndarray of shape (n_samples, 3)
         """
-        return self._run(odometry, measurements, groups, initial_pose, False).poses
+        arrays = self._arrays(odometry, measurements)
+        return self._run(arrays, groups, initial_pose, False).poses
 
     def fuse(
         self,
@@ -557,13 +799,27 @@ class PoseFusion(BaseEstimator):
         FusionResult
             ``(poses, cov, outliers, resets, nis)``.
         """
-        return self._run(odometry, measurements, groups, initial_pose, return_cov)
+        arrays = self._arrays(odometry, measurements)
+        return self._run(arrays, groups, initial_pose, return_cov)
 
-    def _run(self, odometry, measurements, groups, initial_pose, return_cov):
+    @staticmethod
+    def _arrays(odometry, measurements):
+        """What the array face reads: the two pose arrays, checked when called."""
+        return lambda: (
+            _as_poses(odometry, "odometry"),
+            _as_poses(measurements, "measurements", allow_nan=True),
+        )
+
+    def _run(self, read, groups, initial_pose, return_cov):
+        """Filter or smooth the poses that ``read()`` returns.
+
+        ``read`` is called after the parameters and the fit are checked, so
+        that both faces refuse a bad parameter or an unfitted estimator before
+        they look at the data.
+        """
         self._validate_params()
         r_std, o_std = self._noise()
-        odom = _as_poses(odometry, "odometry")
-        meas = _as_poses(measurements, "measurements", allow_nan=True)
+        odom, meas = read()
         n = _same_length({"odometry": odom, "measurements": meas})
         rows = _group_rows(groups, n)
         init = self._initial_poses(initial_pose, len(rows))
@@ -628,5 +884,11 @@ class PoseFusion(BaseEstimator):
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         tags.input_tags.allow_nan = True  # missing measurements
+        # y is the (n, 3) true poses. X is a frame read by its topics'
+        # columns; two_d_array stays True so that scikit-learn's API checks
+        # run (the tests list those that feed unnamed arrays).
+        tags.target_tags.required = True
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = False
         tags.requires_fit = self.measurement_std is None or self.odometry_std is None
         return tags
