@@ -30,6 +30,25 @@ def test_a_version_1_model_file_predicts_bit_identically():
     np.testing.assert_array_equal(poses.to_numpy(), expected)
 
 
+def test_a_pose_fusion_saved_before_the_frame_face_filters_bit_identically():
+    # written by the array-only PoseFusion (fit(odometry, measurements, truth)),
+    # which had no topic parameters: they load with their defaults
+    fusion = load_model(DATA / "fusion_v1.zip")
+    saved = np.load(DATA / "fusion_v1_poses.npz")
+    assert fusion.get_params()["odometry"] == "odom"
+    assert fusion.get_params()["measurements"] == "network"
+    odom, meas = saved["odometry"], saved["measurements"]
+    np.testing.assert_array_equal(fusion.filter(odom, meas), saved["poses"])
+    # ... and so does its frame face, on the same poses as topics
+    import pandas as pd
+
+    X = pd.DataFrame(
+        np.hstack([odom, meas]),
+        columns=[f"{t}.{f}" for t in ("odom", "network") for f in ("x", "y", "yaw")],
+    )
+    np.testing.assert_array_equal(fusion.predict(X), saved["poses"])
+
+
 # -- a clone and a save/load round trip for every trusted type --------------
 def _unfitted():
     from sklearn.linear_model import LinearRegression
