@@ -277,7 +277,7 @@ def thesis(split, cache):
 def thesis_fusion(split, cache):
     fitted = fitted_thesis(split, cache)
     train_meas = fitted["stages"]["train"]["raw"]
-    fusion = PoseFusion(mode="smooth").fit(
+    fusion = PoseFusion(mode="smooth").fit_poses(
         odometry_poses(split.train), train_meas, split.train_target
     )
     odom = odometry_poses(split.test)
@@ -328,7 +328,9 @@ HELD_OUT = 0.3  # last share of the training span the fusion noise is fitted on
 )
 def calibrated_odometry(split, cache):
     train_odom, target = odometry_poses(split.train), split.train_target
-    fusion = PoseFusion(odometry_correction="linear").fit(train_odom, target, target)
+    fusion = PoseFusion(odometry_correction="linear").fit_poses(
+        train_odom, target, target
+    )
     poses = fusion.correct_odometry(
         odometry_poses(split.test), initial_pose=_start_pose(split)
     )
@@ -407,7 +409,7 @@ def joint_fusion(split, cache):
     odom, measured = odometry_poses(split.test), fitted["test"]["raw"]
     out, info = {}, {"fit_s": fitted["fit_s"]}
     for mode, stage in (("smooth", "smooth (RTS)"), ("filter", "filter (EKF, causal)")):
-        fusion = PoseFusion(mode=mode, odometry_correction="linear").fit(
+        fusion = PoseFusion(mode=mode, odometry_correction="linear").fit_poses(
             train_odom[cut:], fitted["held_out"], split.train_target[cut:]
         )
         out[stage] = fusion.filter(odom, measured, initial_pose=_start_pose(split))

@@ -105,7 +105,7 @@ def poses(frame: pd.DataFrame) -> np.ndarray:
     return frame[["x", "y", "yaw"]].to_numpy()
 
 
-calibration = PoseFusion(odometry_correction="linear").fit(
+calibration = PoseFusion(odometry_correction="linear").fit_poses(
     odometry(X_train), poses(train_target), poses(train_target)
 )
 print("increment correction:\n", calibration.odometry_matrix_.round(4))
@@ -113,7 +113,7 @@ start = poses(target)[0]  # the known start pose
 calibrated = calibration.correct_odometry(odometry(X_test), initial_pose=start)
 plain = (
     PoseFusion(odometry_correction=None)
-    .fit(odometry(X_train), poses(train_target), poses(train_target))
+    .fit_poses(odometry(X_train), poses(train_target), poses(train_target))
     .correct_odometry(odometry(X_test), initial_pose=start)
 )  # the identity
 
@@ -127,7 +127,7 @@ first, rest = split_recording(train, 0.7, reference="scan2")
 early = PoseModel(pose=joint).fit(first)
 X_rest, rest_target = early.synchronize(rest)
 held_out = poses(early.predict_frame(X_rest))
-fusion = PoseFusion(odometry_correction="linear").fit(
+fusion = PoseFusion(odometry_correction="linear").fit_poses(
     odometry(X_rest), held_out, poses(rest_target)
 )
 fused = fusion.filter(odometry(X_test), poses(predicted), initial_pose=start)
