@@ -1,4 +1,13 @@
-"""Pure angle helpers shared by the transformers, filters and metrics."""
+"""Pure angle helpers shared by the transformers, filters and metrics.
+
+Angles are radians everywhere in the data model (see
+:mod:`seq2seq_pose._validation`). The one exception the thesis fixes is the
+networks' yaw: the orientation network reads and predicts yaw in degrees
+(eq. 3.1), and so do the joint pose network's yaw words. The conversions
+across that boundary are :func:`yaw_for_network` and :func:`yaw_from_network`,
+and every module that crosses it calls them, so that the boundary is written
+once.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +15,14 @@ import numpy as np
 
 from .geometry import angle_difference, wrap_angle
 
-__all__ = ["angle_difference", "quat_to_yaw", "wrap_angle", "yaw_to_quat"]
+__all__ = [
+    "angle_difference",
+    "quat_to_yaw",
+    "wrap_angle",
+    "yaw_for_network",
+    "yaw_from_network",
+    "yaw_to_quat",
+]
 
 
 def quat_to_yaw(qx, qy, qz, qw):
@@ -43,3 +59,25 @@ def yaw_to_quat(yaw):
     yaw = np.asarray(yaw, dtype=np.float64)
     zero = np.zeros_like(yaw)
     return zero, zero.copy(), np.sin(yaw / 2), np.cos(yaw / 2)
+
+
+def yaw_for_network(yaw):
+    """Yaw of the data model (radians) in the networks' unit (degrees).
+
+    Examples
+    --------
+    >>> float(yaw_for_network(np.pi / 2))
+    90.0
+    """
+    return np.degrees(yaw)
+
+
+def yaw_from_network(yaw_degrees):
+    """Yaw in the networks' unit (degrees) back in the data model's (radians).
+
+    Examples
+    --------
+    >>> float(yaw_from_network(180.0)) == np.pi
+    True
+    """
+    return np.radians(yaw_degrees)

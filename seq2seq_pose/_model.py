@@ -22,7 +22,7 @@ from sklearn.utils._param_validation import HasMethods, InvalidParameterError
 from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
-from ._angles import wrap_angle
+from ._angles import wrap_angle, yaw_for_network, yaw_from_network
 from ._structure import row_context
 from ._validation import (
     GROUND_TRUTH_FIELDS,
@@ -260,7 +260,7 @@ class PoseModel(BaseEstimator):
         frame, targets = self.synchronize(rec)
         self.sync_ = self._sync(self.inputs_).fit({t: rec[t] for t in self.inputs_})
         xy = targets[["x", "y"]].to_numpy()
-        yaw_degrees = np.degrees(targets["yaw"].to_numpy())
+        yaw_degrees = yaw_for_network(targets["yaw"].to_numpy())
         if _from_start(self.pose):  # motion-based: radians, integrated in predict
             jobs = {"pose": (self.pose, targets[list(GROUND_TRUTH_FIELDS)].to_numpy())}
         elif self.pose is not None:
@@ -307,10 +307,11 @@ class PoseModel(BaseEstimator):
         with _name_bad_inputs(frame):
             if hasattr(self, "pose_"):
                 pose = np.asarray(self.pose_.predict(frame), float).reshape(-1, 3)
-                xy, yaw = pose[:, :2], np.radians(pose[:, 2])
+                xy, yaw_degrees = pose[:, :2], pose[:, 2]
             else:
-                yaw = np.radians(np.asarray(self.orientation_.predict(frame), float))
+                yaw_degrees = np.asarray(self.orientation_.predict(frame), float)
                 xy = np.asarray(self.position_.predict(frame), float)
+        yaw = yaw_from_network(yaw_degrees)
         return pd.DataFrame(
             {
                 STAMP: frame[STAMP].to_numpy(),

@@ -14,7 +14,7 @@ from sklearn.base import (
 from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
-from ._angles import quat_to_yaw, wrap_angle
+from ._angles import quat_to_yaw, wrap_angle, yaw_for_network
 from ._structure import predict_stages, row_context
 from ._validation import QUAT_FIELDS, split_column
 from .exceptions import RecordingError
@@ -93,7 +93,7 @@ class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
                 )
             yaw = quat_to_yaw(*(X[q].to_numpy(np.float64) for q in quat))
             degrees = _periods(self.angular, len(self.base))[len(columns)] == 360
-            columns.append(np.degrees(yaw) if degrees else yaw)
+            columns.append(yaw_for_network(yaw) if degrees else yaw)
         return np.column_stack(columns)
 
     def _wrap(self, values: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ import pandas as pd
 from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
-from ._angles import wrap_angle
+from ._angles import wrap_angle, yaw_from_network
 from ._relative import OdometryRelative
 from ._structure import row_context
 from ._validation import LASER_ATTRS
@@ -382,7 +382,7 @@ class StreamingPoseEstimator:
             x, y, yaw_degrees = outputs[0]
         else:  # the thesis's two pipelines: yaw (degrees), then x, y
             (yaw_degrees,), (x, y) = outputs
-        yaw = float(wrap_angle(np.radians(yaw_degrees)))
+        yaw = float(wrap_angle(yaw_from_network(yaw_degrees)))
         return (stamp, float(x), float(y), yaw)
 
     def _report(self, caught) -> None:

@@ -11,7 +11,24 @@ error; out-of-order stamps are sorted (stable) and exact duplicates dropped,
 keeping the first message, each with a :class:`~seq2seq_pose.DataWarning`
 that counts them.
 
-Units: angles are radians in recordings, synchronized frames and poses.
+Units: lengths are metres, times seconds, and angles radians, wrapped into
+(-pi, pi] where they are headings: in recordings, synchronized frames, poses
+(``x, y, yaw``), the filters and the fusion, the geometry and the metrics.
+Degrees appear only where the thesis fixes them, each converted at one place:
+
+- the networks' yaw, which they read and predict in degrees (thesis eq. 3.1):
+  :class:`~seq2seq_pose.QuatToYaw` (``degrees=True``, the input words),
+  :func:`~seq2seq_pose.pipelines.orientation_target` and
+  :func:`~seq2seq_pose.pipelines.pose_target` (the targets) and
+  :class:`~seq2seq_pose.PoseModel` (fit and predict) cross that boundary
+  through :func:`seq2seq_pose._angles.yaw_for_network` and
+  :func:`seq2seq_pose._angles.yaw_from_network`; what a
+  :class:`~seq2seq_pose.PoseModel` returns is radians again;
+- the report's tables and figures (``yaw RMSE (deg)``, ``rot_deg``), converted
+  where they are written.
+
+The metrics take ``degrees=True`` for callers whose angles are degrees; they
+do not convert on their own.
 
 The constructors (:func:`laser_frame`, :func:`odom_frame`,
 :func:`planar_odom_frame`, :func:`pose_frame`, :func:`encoder_frame`) build

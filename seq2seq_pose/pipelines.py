@@ -43,6 +43,7 @@ import pandas as pd
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
+from ._angles import yaw_for_network
 from ._relative import OdometryRelative
 from ._structure import predict_stages, row_context
 from ._validation import column, require_columns
@@ -245,7 +246,7 @@ def orientation_target(frame, topic="ground_truth", degrees=True) -> np.ndarray:
     [180.0]
     """
     yaw = _target_columns(frame, [column(topic, "yaw")], "orientation_target")[:, 0]
-    return np.degrees(yaw) if degrees else yaw
+    return yaw_for_network(yaw) if degrees else yaw
 
 
 def position_target(frame, topic="ground_truth") -> np.ndarray:
@@ -300,7 +301,7 @@ def pose_target(frame, topic="ground_truth") -> np.ndarray:
     """
     columns = [column(topic, f) for f in ("x", "y", "yaw")]
     x, y, yaw = _target_columns(frame, columns, "pose_target").T
-    return np.column_stack([x, y, np.degrees(yaw)])
+    return np.column_stack([x, y, yaw_for_network(yaw)])
 
 
 def make_motion_pipeline(network="lstm", **params) -> Pipeline:

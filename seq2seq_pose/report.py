@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from . import metrics
+from ._angles import yaw_from_network
 from ._atomic import atomic_write, check_target, write_text
 from ._warnings import constant_message
 
@@ -85,7 +86,7 @@ def constant_warnings(result, share: float = 0.05) -> list[str]:
             {
                 "x": xy[:, 0],
                 "y": xy[:, 1],
-                "yaw": np.radians(np.asarray(result.yaw_stages[stage])),
+                "yaw": yaw_from_network(np.asarray(result.yaw_stages[stage])),
             }
         )
         message = constant_message(

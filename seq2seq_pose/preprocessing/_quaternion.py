@@ -12,7 +12,7 @@ from sklearn.base import BaseEstimator, _fit_context
 from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 
-from .._angles import quat_to_yaw, wrap_angle
+from .._angles import quat_to_yaw, wrap_angle, yaw_for_network
 from .._validation import QUAT_FIELDS, column, real_values, require_columns
 from ..exceptions import RecordingError
 from ._base import FrameTransformerMixin, check_synchronized
@@ -176,7 +176,7 @@ class QuatToYaw(FrameTransformerMixin, BaseEstimator):
             check_quaternions(q, topic, X.index)
             yaw = quat_to_yaw(*q.T)
             if self.degrees:
-                yaw = wrap_angle(np.degrees(yaw), degrees=True)
+                yaw = wrap_angle(yaw_for_network(yaw), degrees=True)
             yaws[column(topic, "yaw")] = yaw
         dropped = [c for t in self.topics for c in quaternion_columns(t)]
         out = X.drop(columns=dropped)
