@@ -162,3 +162,19 @@ def tiny_config(tmp_path_factory):
     path = tmp_path_factory.mktemp("config") / "tiny.toml"
     path.write_text(TINY_CONFIG)
     return path
+
+
+# -- the bad-input suite (tests/test_bad_input_*.py, helpers in bad_input.py) --
+@pytest.fixture(scope="module")
+def bad_input_counts(request):
+    """Print a bad-input module's case counts when it finishes."""
+    from bad_input import print_counts
+
+    yield
+    print_counts(request)
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    """A folder for the files of every example (unique names, no clean-up race)."""
+    return tmp_path_factory.mktemp("bad_input")

@@ -1,4 +1,5 @@
-"""Hypothesis strategies of malformed inputs for ``tests/test_bad_input.py``.
+"""Hypothesis strategies of malformed inputs for the bad-input suite
+(``tests/test_bad_input_*.py``).
 
 Each strategy draws small objects (a few rows, a few beams) so that hundreds of
 examples run in seconds. Where the test needs to know what was broken, the
