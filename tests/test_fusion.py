@@ -703,7 +703,7 @@ def test_fitted_in_a_grid_search_over_a_pipeline():
 
 def test_a_pose_fusion_saved_without_the_topic_parameters_loads(fitted, data):
     # what a model file written before the frame face holds
-    state = fitted.__getstate__()
+    state = dict(fitted.__getstate__())  # a copy: not fitted's own __dict__
     del state["odometry"], state["measurements"]
     old = PoseFusion.__new__(PoseFusion)
     old.__setstate__(state)

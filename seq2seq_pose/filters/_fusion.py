@@ -150,6 +150,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from .. import geometry
 from .._angles import quat_to_yaw
+from .._compat import NewParametersLoadAsDefaults
 from .._validation import QUAT_FIELDS, column, real_values, require_columns
 from .._warnings import external_stacklevel
 from ..exceptions import DataWarning, RecordingError
@@ -291,7 +292,9 @@ def _frame_poses(X, topic: str, name: str, allow_nan: bool = False) -> np.ndarra
 # --------------------------------------------------------------------------
 # the estimator
 # --------------------------------------------------------------------------
-class PoseFusion(BaseEstimator):
+# A PoseFusion saved before the frame face has no odometry and measurements
+# parameters: it loads with their defaults (its array face never reads them).
+class PoseFusion(NewParametersLoadAsDefaults, BaseEstimator):
     """Fuse absolute pose measurements with wheel odometry on SE(2).
 
     An extended Kalman filter (``mode="filter"``, causal) or its
@@ -469,13 +472,6 @@ class PoseFusion(BaseEstimator):
         self.gate_probability = gate_probability
         self.reset_after = reset_after
         self.odometry_correction = odometry_correction
-
-    def __setstate__(self, state):
-        # A PoseFusion saved before the frame face had no topic parameters;
-        # it loads with their defaults (its array face never reads them).
-        state.setdefault("odometry", "odom")
-        state.setdefault("measurements", "network")
-        super().__setstate__(state)
 
     # -- the frame face -------------------------------------------------------
     def _frame(self, X):
