@@ -14,8 +14,6 @@ import numpy as np
 import pandas as pd
 
 from seq2seq_pose import SyncTopics, metrics
-from seq2seq_pose._angles import quat_to_yaw
-from seq2seq_pose._robot import FRONT_LASER_OFFSET
 from seq2seq_pose.exceptions import DataWarning
 from seq2seq_pose.experiment import make_demo_model
 
@@ -63,18 +61,6 @@ def thesis_model(dataset: str, epochs: tuple, seed: int):
         if n_epochs is not None:
             params[f"{name}__model__estimator__max_epochs"] = n_epochs
     return model.set_params(**params)
-
-
-def odometry_poses(frame: pd.DataFrame, topic: str = "odom") -> np.ndarray:
-    """``x, y, yaw`` (radians) of the odometry columns of a synchronized frame."""
-    q = [frame[f"{topic}.{c}"].to_numpy() for c in ("qx", "qy", "qz", "qw")]
-    return np.column_stack(
-        [
-            frame[f"{topic}.x"].to_numpy(),
-            frame[f"{topic}.y"].to_numpy(),
-            quat_to_yaw(*q),
-        ]
-    )
 
 
 def _poses(frame: pd.DataFrame) -> np.ndarray:
@@ -126,7 +112,7 @@ def room_split(settings) -> Split:
     seed = settings.seed
     train = make_monarch_run(train_s, "train", random_state=seed)
     test = make_monarch_run(test_s, "test", random_state=seed + 1)
-    laser = Laser("scan", dict(test["scan"].attrs), (*FRONT_LASER_OFFSET, 0.0))
+    laser = Laser("scan", dict(test["scan"].attrs), tuple(test["scan"].attrs["mount"]))
     return _build("room", train, test, laser, settings)
 
 

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from _data import Split, odometry_poses
+from _data import Split
 from _harness import failure
 from _icp import CANDIDATES, backend, icp_odometry
 from sklearn.base import clone
@@ -33,9 +33,10 @@ from sklearn.pipeline import Pipeline
 from seq2seq_pose import OdometryRelative, PoseFusion, metrics
 from seq2seq_pose.exceptions import DataWarning
 from seq2seq_pose.experiment import make_joint_pipeline
-from seq2seq_pose.filters._median_slope import median_slope_filter
+from seq2seq_pose.filters import median_slope_filter
 from seq2seq_pose.geometry import increments, integrate
 from seq2seq_pose.pipelines import predict_stages
+from seq2seq_pose.scan_matching import odometry_poses
 
 
 @dataclass
