@@ -53,7 +53,7 @@ POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 POSE_COV_STAMPED = "geometry_msgs/msg/PoseWithCovarianceStamped"
 OMNI_DELTA = "monarch_msgs/msg/FourWheelOmniDelta"
 
-# monarch_msgs/FourWheelOmniDelta.msg, verbatim (../shared/data/monarch/).
+# monarch_msgs/FourWheelOmniDelta.msg, verbatim (the MOnarCH robot's message package).
 OMNI_DELTA_MSG = """\
 #use standard header
 Header header
