@@ -36,6 +36,7 @@ from .._robot import (
     monarch_wheel_matrix,
 )
 from .._validation import ENCODER_FIELDS, STAMP, range_field
+from ..geometry import compose
 from ..odometry._kinematics import integrate_body_increments, wheel_velocities_to_twist
 from ._raycast import cast_rays
 from ._room import Room, thesis_room
@@ -467,9 +468,9 @@ def _odom(traj: Trajectory, wheels: np.ndarray, stamps: np.ndarray, opts, rng):
 def _laser(traj, room: Room, stamps, topic: str, opts, rng) -> pd.DataFrame:
     spec = LASERS[topic]
     mx, my, myaw = opts[spec.mount_option]
-    x, y, yaw = traj.at(stamps).T
-    c, s = np.cos(yaw), np.sin(yaw)
-    origins = np.column_stack([x + c * mx - s * my, y + s * mx + c * my])
+    poses = traj.at(stamps)
+    yaw = poses[:, 2]
+    origins = compose(poses, [mx, my, myaw])[:, :2]  # the laser's position
     geometry = {
         "angle_min": -spec.fov / 2,
         "angle_increment": spec.fov / (spec.n_beams - 1),
