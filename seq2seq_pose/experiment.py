@@ -40,6 +40,7 @@ __all__ = [
     "make_demo_model",
     "make_joint_pipeline",
     "odometry_baseline",
+    "pearson_r",
     "run_experiment",
     "run_optiodom",
 ]
@@ -50,9 +51,29 @@ THESIS_RMSE = {"x": 0.31688, "y": 0.28260}
 THESIS_TRAINING_HOURS = {"orientation": 1.0, "position": 2.5}
 DATASETS = ("sim", "intel", "optiodom")
 STAGES = ("raw", "median", "filtered")
-# What --fast changes (see run_experiment): run lengths (s) and epochs.
-FAST_DURATIONS = (150.0, 60.0)
-FAST_EPOCHS = {"orientation": 10, "position": 4}
+# What --fast changes (see run_experiment): run lengths (s), epochs, and two
+# settings of the translator that the thesis leaves open. They were chosen on
+# validation runs (make_monarch_run(60, "test", random_state=seed + 2 and
+# seed + 3): neither the training nor the test run), by the Pearson r of x
+# and y; the measurements are in the method page's Reproduction section.
+# With the thesis's settings (150 s, lr 1e-3, torch's random embeddings) the
+# translator predicted one constant position in this time budget.
+FAST_DURATIONS = (300.0, 60.0)
+FAST_EPOCHS = {"orientation": 10, "position": 2}
+FAST_POSITION = {"lr": 1e-2, "embedding_init": "numeric"}
+# The thesis input vector (eq. 3.6) in another reading order: the odometry
+# position last, so that the encoder's final state, which is all the decoder
+# gets, has just read it (in the thesis order the yaw, speeds and stamp follow).
+FAST_FEATURES = [
+    "scan.range_*",
+    "scan2.range_*",
+    "odom.yaw",
+    "odom.vx",
+    "odom.vy",
+    "stamp",
+    "odom.x",
+    "odom.y",
+]
 
 
 @dataclass
@@ -112,6 +133,11 @@ def _smoke_test(dataset: str, method: str, durations) -> str:
             f", {FAST_EPOCHS['orientation']} orientation and "
             f"{FAST_EPOCHS['position']} position epochs"
         )
+    if method == "thesis" and dataset == "sim":
+        epochs += (
+            f" (position network: lr {FAST_POSITION['lr']:g}, numeric embedding "
+            "codes, the odometry position read last)"
+        )
     if dataset == "sim":
         train, test = durations or FAST_DURATIONS
         runs = f"simulated runs of {train:g} s and {test:g} s"
@@ -119,9 +145,8 @@ def _smoke_test(dataset: str, method: str, durations) -> str:
         runs = "the whole Intel recording"
     return (
         f"Smoke test (--fast): {runs}{epochs}. It checks that the pipeline "
-        "runs end to end; with so little training the networks barely learn, "
-        "so these are not the thesis's figures (run the demo without --fast "
-        "for the thesis-size experiment)."
+        "runs end to end with few epochs; these are not the thesis's figures "
+        "(run the demo without --fast for the thesis-size experiment)."
     )
 
 
@@ -142,13 +167,17 @@ def _intel_data():
     return train, test, None
 
 
-def _epochs(fast: bool) -> tuple[dict, dict]:
+def _epochs(fast: bool, tuned: bool = False) -> tuple[dict, dict]:
+    """The pipelines' parameters for ``fast``: fewer epochs, and with
+    ``tuned`` the translator settings of :data:`FAST_POSITION` (validated for
+    the thesis networks on the simulated room only)."""
     if not fast:
         return {}, {}
-    return (
-        {"model__estimator__max_epochs": FAST_EPOCHS["orientation"]},
-        {"model__estimator__max_epochs": FAST_EPOCHS["position"]},
-    )
+    position = {"model__estimator__max_epochs": FAST_EPOCHS["position"]}
+    if tuned:
+        position |= {f"model__estimator__{k}": v for k, v in FAST_POSITION.items()}
+        position["select__features"] = list(FAST_FEATURES)
+    return {"model__estimator__max_epochs": FAST_EPOCHS["orientation"]}, position
 
 
 def make_demo_model(
@@ -166,7 +195,7 @@ def make_demo_model(
     of 8 tokens per encoder step) decodes the correction of x, y and yaw to
     the odometry pose, with unclipped target words: the fastest to train.
     """
-    model = _thesis_model(dataset, fast)
+    model = _thesis_model(dataset, fast, tuned=not (relative or joint))
     if joint:
         pose = make_joint_pipeline(model)
         return model.set_params(orientation=None, position=None, pose=pose)
@@ -196,10 +225,10 @@ def make_joint_pipeline(thesis: PoseModel) -> OdometryRelative:
     )
 
 
-def _thesis_model(dataset: str, fast: bool) -> PoseModel:
+def _thesis_model(dataset: str, fast: bool, tuned: bool = True) -> PoseModel:
     from .pipelines import make_orientation_pipeline, make_position_pipeline
 
-    orientation_params, position_params = _epochs(fast)
+    orientation_params, position_params = _epochs(fast, tuned and dataset == "sim")
     if dataset == "sim":
         return PoseModel(
             orientation=make_orientation_pipeline(**orientation_params),
@@ -269,6 +298,37 @@ def _score(
             THESIS_RMSE[axis],
         )
     row("ATE (m)", lambda yaw, xy: metrics.ate(xy_true, xy).rmse)
+    for i, axis in enumerate("xy"):
+        row(
+            f"{axis} Pearson r",
+            lambda yaw, xy, i=i: pearson_r(xy_true[:, i], xy[:, i]),
+        )
+
+
+def pearson_r(target, prediction) -> float:
+    """Pearson's correlation of ``prediction`` with ``target``: whether the
+    prediction follows the target's ups and downs (1), whatever its offset
+    and scale; NaN where either is constant (a constant tracks nothing).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(5.0)
+    >>> round(pearson_r(t, 2 * t + 1), 6)
+    1.0
+    >>> bool(np.isnan(pearson_r(t, np.ones(5))))
+    True
+    """
+    target = np.asarray(target, np.float64)
+    prediction = np.asarray(prediction, np.float64)
+    a, b = target - target.mean(), prediction - prediction.mean()
+    # Relative to the values' size: rounding noise on a constant (a mean of
+    # equal floats need not equal them) is still a constant.
+    for values, centred in ((target, a), (prediction, b)):
+        size = max(float(np.abs(values).max(initial=0.0)), 1.0)
+        if not np.isfinite(centred).all() or centred.std() <= 1e-9 * size:
+            return float("nan")
+    return float((a * b).sum() / np.sqrt((a * a).sum() * (b * b).sum()))
 
 
 def run_experiment(
@@ -294,9 +354,12 @@ def run_experiment(
         ``"optiodom"``: wheel-odometry calibration on OptiOdom (see
         :func:`run_optiodom`).
     fast : bool, default=False
-        A smoke test: shorter runs (150 s and 60 s) and fewer epochs (10 and
-        4), about 30 s on 2 cores; the networks barely learn, so the figures
-        are not the thesis's.
+        A smoke test: shorter runs (:data:`FAST_DURATIONS`) and fewer epochs
+        (:data:`FAST_EPOCHS`), under a minute on 2 cores. On ``"sim"`` the
+        thesis position network also gets settings the thesis leaves open,
+        chosen on validation runs for this budget (:data:`FAST_POSITION`,
+        :data:`FAST_FEATURES`): its filtered x and y then follow the target
+        (the table's Pearson r). Not the thesis's figures.
     seed : int, default=0
         Seeds the simulated runs and the networks.
     verbose : int, default=0

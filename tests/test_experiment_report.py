@@ -99,7 +99,9 @@ def test_the_fast_demo_says_it_is_a_smoke_test(tmp_path):
     assert smoke_test_note(made_result(False)) is None
     result = made_result(False, fast=True)
     note = smoke_test_note(result)
-    assert "Smoke test" in note and "10 orientation and 4 position epochs" in note
+    epochs = experiment.FAST_EPOCHS
+    expected = f"{epochs['orientation']} orientation and {epochs['position']} position"
+    assert "Smoke test" in note and expected in note
     assert note in write_report(result, tmp_path).read_text()
     assert json.loads((tmp_path / "results.json").read_text())["smoke_test"]
 
@@ -225,3 +227,20 @@ def test_the_demo_command_prints_the_note_the_warning_and_the_baseline(
     assert "Warning: predictions on the test run" in out
     assert "| filtered | odometry | thesis |" in out
     assert "results.json" in out and (tmp_path / "results.json").is_file()
+
+
+def test_the_fast_setting_tracks_the_target():
+    """Issue 15, item 3: the position of ``demo --fast`` follows the target
+    (Pearson r >= 0.8 for x and for y after the thesis's filters, on the
+    demo's test run with its seed). Only the position pipeline of the demo's
+    fast model is fitted (the orientation is not asserted)."""
+    model = experiment.make_demo_model("sim", fast=True)
+    train, test, _ = experiment._sim_data(True, 0)
+    X, targets = model.synchronize(train)
+    X_test, truth = model.synchronize(test)
+    position = model.position.set_params(model__estimator__random_state=0)
+    position.fit(X, targets[["x", "y"]].to_numpy())
+    filtered = position.predict(X_test)
+    for i, axis in enumerate("xy"):
+        r = experiment.pearson_r(truth[axis], filtered[:, i])
+        assert r >= 0.8, f"{axis}: Pearson r {r:.3f} after the filters"

@@ -27,6 +27,10 @@ GRAD_FLOOR = 1e-30
 # ``unroll="auto"`` runs the encoder step by step on CPU beyond this many
 # steps: the thesis sentence (~196 tokens) needs it, a front end's ~25 do not.
 AUTO_UNROLL_STEPS = 64
+# Greedy decoding runs the thesis encoder through ``Seq2SeqNet._encode_final_state``
+# from this many rows on: below it, the Python loop's per-step overhead costs
+# more than the fused kernel's extra products (one row online).
+FAST_ENCODE_ROWS = 16
 
 
 class StackedLSTM(nn.Module):
@@ -131,6 +135,84 @@ def embedded_input_gates(
     return F.embedding(tokens.t(), table)
 
 
+class _LSTMSequence(torch.autograd.Function):
+    """A one-layer LSTM over all steps, with a hand-written backward.
+
+    ``forward(gates_x, w_hh)`` takes the input side of every step,
+    time-major ``(steps, batch, 4 * hidden)`` (biases folded in, see
+    :func:`input_gates`), and returns all hidden states ``(steps, batch,
+    hidden)`` and the final cell state ``(batch, hidden)``, from zero
+    initial states. The maths are ``nn.LSTM``'s. Why not autograd over a
+    Python loop: each step then records ~15 nodes whose bookkeeping cost
+    more than the step's arithmetic; here the forward runs without a graph
+    into preallocated buffers, and the backward is one loop of ~8 tensor
+    operations per step plus one matrix product for ``w_hh``'s gradient
+    over all steps at once.
+
+    The gradient flowing back through time into each ``h`` and ``c`` is
+    flushed to zero below ``GRAD_FLOOR`` (see :func:`unrolled_rnn`).
+    """
+
+    @staticmethod
+    def forward(ctx, gates_x, w_hh):
+        steps, batch, n_gates = gates_x.shape
+        H = n_gates // 4
+        acts = torch.empty_like(gates_x)  # i, f, g, o after their activations
+        cs = gates_x.new_zeros(steps + 1, batch, H)  # cs[0]: the zero start
+        tanh_cs = gates_x.new_empty(steps, batch, H)
+        hs = torch.empty_like(tanh_cs)
+        pre = gates_x.new_empty(batch, n_gates)
+        w_hh_t = w_hh.t()
+        h = gates_x.new_zeros(batch, H)
+        for t in range(steps):
+            a = acts[t]
+            torch.addmm(gates_x[t], h, w_hh_t, out=pre)
+            torch.sigmoid(pre, out=a)
+            torch.tanh(pre[:, 2 * H : 3 * H], out=a[:, 2 * H : 3 * H])
+            c = torch.mul(a[:, H : 2 * H], cs[t], out=cs[t + 1])
+            c.addcmul_(a[:, :H], a[:, 2 * H : 3 * H])
+            torch.tanh(c, out=tanh_cs[t])
+            h = torch.mul(a[:, 3 * H :], tanh_cs[t], out=hs[t])
+        ctx.save_for_backward(acts, cs, tanh_cs, hs, w_hh)
+        return hs, cs[-1]
+
+    @staticmethod
+    def backward(ctx, grad_hs, grad_c):
+        acts, cs, tanh_cs, hs, w_hh = ctx.saved_tensors
+        steps, batch, n_gates = acts.shape
+        H = n_gates // 4
+        grad_pre = torch.empty_like(acts)
+        # Per step, on small tensors that stay in cache: what multiplies each
+        # gate's output (c's gradient for i, f, g; h's for o), times the
+        # derivative of its activation.
+        partners = acts.new_empty(batch, n_gates)
+        slope = torch.empty_like(partners)
+        one = acts.new_ones(())
+        grad_h_next = None
+        grad_c = acts.new_zeros(batch, H) if grad_c is None else grad_c
+        for t in range(steps - 1, -1, -1):
+            a = acts[t]
+            i, f, g, o = a[:, :H], a[:, H : 2 * H], a[:, 2 * H : 3 * H], a[:, 3 * H :]
+            gh = grad_hs[t] if grad_h_next is None else grad_hs[t] + grad_h_next
+            # hardshrink: zero where |x| <= GRAD_FLOOR, in one kernel.
+            gh = F.hardshrink(gh, GRAD_FLOOR)
+            # d h / d c = o (1 - tanh(c)^2) = o - h tanh(c)
+            h_to_c = torch.addcmul(o, hs[t], tanh_cs[t], value=-1)
+            gc = F.hardshrink(grad_c, GRAD_FLOOR).addcmul_(gh, h_to_c)
+            torch.cat([g, cs[t], i, tanh_cs[t]], dim=1, out=partners)
+            torch.addcmul(a, a, a, value=-1, out=slope)  # sigmoid' = a - a^2
+            torch.addcmul(one, g, g, value=-1, out=slope[:, 2 * H : 3 * H])  # tanh'
+            out = torch.mul(
+                torch.cat([gc, gc, gc, gh], dim=1), partners, out=grad_pre[t]
+            )
+            out.mul_(slope)
+            grad_h_next = out @ w_hh
+            grad_c = gc * f
+        # h before the first step is zero: it adds nothing to w_hh's gradient.
+        grad_w = grad_pre[1:].reshape(-1, n_gates).t() @ hs[:-1].reshape(-1, H)
+        return grad_pre, grad_w
+
+
 def unrolled_rnn(
     rnn: nn.RNNBase, gates_x: torch.Tensor, suffix: str = "", outputs: bool = False
 ):
@@ -144,38 +226,33 @@ def unrolled_rnn(
     (at least while the weights are near their initialization), on which the
     fused CPU backward of ``nn.LSTM`` runs ~10x slower; the fused kernel
     cannot be helped from outside (``torch.set_flush_denormal`` is global
-    and reaches only the calling thread).
+    and reaches only the calling thread). An LSTM runs through
+    :class:`_LSTMSequence` (a hand-written backward), a GRU step by step
+    under autograd.
 
     Returns ``(out, state)``: ``out`` the ``(steps, batch, hidden_size)``
     hidden states if ``outputs`` (for attention) else None; ``state`` the
     final ``(h, c)`` (LSTM) or ``h`` (GRU), each ``(1, batch, hidden_size)``.
     """
-    h = gates_x.new_zeros(gates_x.shape[1], rnn.hidden_size)
-    w_hh_t = getattr(rnn, f"weight_hh_l0{suffix}").t()
-    hs = []
+    w_hh = getattr(rnn, f"weight_hh_l0{suffix}")
     if rnn.mode == "LSTM":
-        c = torch.zeros_like(h)
-        for gx in gates_x.unbind(0):
-            gates = torch.addmm(gx, h, w_hh_t)
-            i, f, g, o = gates.chunk(4, dim=1)
-            c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
-            h = torch.sigmoid(o) * torch.tanh(c)
-            h, c = _FlushTinyGrad.apply(h), _FlushTinyGrad.apply(c)
-            if outputs:
-                hs.append(h)
-        state = (h.unsqueeze(0), c.unsqueeze(0))
-    else:
-        b_hh = getattr(rnn, f"bias_hh_l0{suffix}") if rnn.bias else None
-        for gx in gates_x.unbind(0):
-            gh = h @ w_hh_t if b_hh is None else torch.addmm(b_hh, h, w_hh_t)
-            xr, xz, xn = gx.chunk(3, dim=1)
-            hr, hz, hn = gh.chunk(3, dim=1)
-            r, z = torch.sigmoid(xr + hr), torch.sigmoid(xz + hz)
-            n = torch.tanh(xn + r * hn)
-            h = _FlushTinyGrad.apply(n + z * (h - n))
-            if outputs:
-                hs.append(h)
-        state = h.unsqueeze(0)
+        hs, c = _LSTMSequence.apply(gates_x, w_hh)
+        state = (hs[-1].unsqueeze(0), c.unsqueeze(0))
+        return (hs if outputs else None), state
+    h = gates_x.new_zeros(gates_x.shape[1], rnn.hidden_size)
+    w_hh_t = w_hh.t()
+    hs = []
+    b_hh = getattr(rnn, f"bias_hh_l0{suffix}") if rnn.bias else None
+    for gx in gates_x.unbind(0):
+        gh = h @ w_hh_t if b_hh is None else torch.addmm(b_hh, h, w_hh_t)
+        xr, xz, xn = gx.chunk(3, dim=1)
+        hr, hz, hn = gh.chunk(3, dim=1)
+        r, z = torch.sigmoid(xr + hr), torch.sigmoid(xz + hz)
+        n = torch.tanh(xn + r * hn)
+        h = _FlushTinyGrad.apply(n + z * (h - n))
+        if outputs:
+            hs.append(h)
+    state = h.unsqueeze(0)
     return (torch.stack(hs) if outputs else None), state
 
 
@@ -429,6 +506,51 @@ class Seq2SeqNet(nn.Module):
         state, memory = self._split(self.encode(tokens))
         return self.decode(decoder_input, state, memory)[0]
 
+    def _plain_lstm(self) -> bool:
+        """Whether this is the thesis encoder: one LSTM direction, one step
+        per token, no attention."""
+        return (
+            self.encoder.mode == "LSTM"
+            and not self.encoder.bidirectional
+            and self.stride is None
+            and self.attention is None
+        )
+
+    @torch.no_grad()
+    def _encode_final_state(self, tokens):
+        """The final ``(h, c)`` of the thesis encoder, for inference.
+
+        What ``self.encoder(self.encoder_input(tokens))`` returns (in eval
+        mode), for less work: the input side of every step is looked up in
+        a table of ``embedding @ W_ih.T + b`` per word (see
+        :func:`embedded_input_gates`), which drops the product of every
+        embedded token with ``W_ih`` (two fifths of the fused kernel's
+        arithmetic with the thesis sizes), and each step writes into
+        preallocated buffers.
+        """
+        lstm = self.encoder
+        table = F.linear(
+            self.source_embedding.weight, lstm.weight_ih_l0, _input_bias(lstm)
+        )
+        batch, H = tokens.shape[0], lstm.hidden_size
+        w_hh_t = lstm.weight_hh_l0.t()
+        h = table.new_zeros(batch, H)
+        c = torch.zeros_like(h)
+        tanh_c = torch.empty_like(h)
+        gates = table.new_empty(batch, 4 * H)
+        acts = torch.empty_like(gates)
+        i, f, g, o = acts.split(H, dim=1)
+        columns = tokens.t().contiguous()
+        for step in columns:
+            torch.index_select(table, 0, step, out=gates)
+            gates.addmm_(h, w_hh_t)
+            torch.sigmoid(gates, out=acts)
+            torch.tanh(gates[:, 2 * H : 3 * H], out=g)
+            c.mul_(f).addcmul_(i, g)
+            torch.tanh(c, out=tanh_c)
+            torch.mul(o, tanh_c, out=h)
+        return h.unsqueeze(0), c.unsqueeze(0)
+
     @torch.no_grad()
     def greedy_decode(self, tokens, n_steps, start_id, banned=None):
         """Token ids ``(batch, n_steps)``, each the argmax given the previous one.
@@ -437,7 +559,10 @@ class Seq2SeqNet(nn.Module):
         only. ``banned`` lists target ids never to predict (the special
         tokens), whose logits are set to ``-inf`` before the argmax.
         """
-        state, memory = self._split(self.encode(tokens))
+        if self._plain_lstm() and tokens.shape[0] >= FAST_ENCODE_ROWS:
+            state, memory = self._encode_final_state(tokens), None
+        else:
+            state, memory = self._split(self.encode(tokens))
         step = torch.full((tokens.shape[0], 1), start_id, device=tokens.device)
         banned = (
             None if banned is None else torch.as_tensor(banned, device=tokens.device)

@@ -512,6 +512,7 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         with seeded_torch(seed, torch.device(net.device)):
             with self._blame_net_params(), self._blame_size(module_kwargs):
                 net.initialize()
+            self._initialize_module(net.module_)
             # net_params can reach the data loaders, criterion and module,
             # which only fail once training starts.
             with self._blame_net_params(RuntimeError), self._blame_training():
@@ -523,6 +524,10 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         self._check_trained(net)
         self.net_ = net
         self.history_ = net.history
+
+    def _initialize_module(self, module) -> None:
+        """Set initial weights of the freshly built ``module`` (a subclass's
+        choice; by default torch's initialization stays)."""
 
     @contextmanager
     def _blame_net_params(self, *more: type[Exception]) -> Iterator[None]:

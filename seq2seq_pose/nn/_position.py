@@ -119,6 +119,21 @@ default="adam"
         encoder step (196 thesis tokens -> 25 steps at 8), which cuts the
         encoder's sequential work, and so training and decoding time, by
         about that factor. None: the thesis encoder, one step per token.
+    embedding_init : {"random", "numeric"}, default="random"
+        Initial weights of the embeddings and of the dense layer, which the
+        thesis does not state. ``"random"``: torch's defaults (normal
+        embeddings, uniform dense layer). ``"numeric"``: the rows of the
+        numeric words get sinusoidal codes of the word's rank (the ids of a
+        :class:`~seq2seq_pose.CmTokenizer` are sorted by value, so
+        neighbouring ids are neighbouring centimetres), at 32 (input and
+        target embeddings) or 50 (dense layer) wavelengths from 3 to 2000
+        ranks; the dense layer's rows are scaled by 0.1. Neighbouring words
+        then start with similar codes and the dense layer scores a decoder
+        state highest at the word whose code it resembles, so the network
+        starts out knowing that the words are ordered numbers; with few
+        epochs this is what lets it follow the target instead of predicting
+        one frequent word (``seq2seq-pose demo --fast``; see the method page).
+        The architecture and loss are the thesis's either way.
 
     Attributes
     ----------
@@ -180,6 +195,7 @@ default="adam"
         "bidirectional": ["boolean"],
         "attention": [StrOptions(set(ATTENTIONS)), None],
         "front_end_stride": [Interval(Integral, 1, None, closed="left"), None],
+        "embedding_init": [StrOptions({"random", "numeric"})],
     }
     _predict_chunk = 256  # measured best on CPU (4300 rows/s vs 3800 at 1024)
 
@@ -203,6 +219,7 @@ default="adam"
         bidirectional=False,
         attention=None,
         front_end_stride=None,
+        embedding_init="random",
     ):
         self.embedding_dim = embedding_dim
         self.hidden_size = hidden_size
@@ -222,6 +239,7 @@ default="adam"
         self.bidirectional = bidirectional
         self.attention = attention
         self.front_end_stride = front_end_stride
+        self.embedding_init = embedding_init
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y):
@@ -282,6 +300,20 @@ default="adam"
         }
         self._fit_net(dataset, Seq2SeqNet, module_kwargs, SequenceCrossEntropy)
         return self
+
+    def _initialize_module(self, module) -> None:
+        """``embedding_init="numeric"``: sinusoidal codes of the word ranks."""
+        if self.embedding_init != "numeric":
+            return
+        with torch.no_grad():
+            for weight, scale in (
+                (module.source_embedding.weight, 1.0),
+                (module.target_embedding.weight, 1.0),
+                (module.head.weight, 0.1),
+            ):
+                n_words = weight.shape[0] - N_SPECIAL
+                codes = rank_codes(n_words, weight.shape[1]) * scale
+                weight[N_SPECIAL:] = codes.to(weight)
 
     def predict(self, X):
         """Positions in metres, greedily decoded for every row of ``X``.
@@ -394,6 +426,32 @@ default="adam"
         tags.input_tags.positive_only = True
         tags.target_tags.multi_output = True
         return tags
+
+
+def rank_codes(n_words: int, width: int) -> torch.Tensor:
+    """Sinusoidal codes ``(n_words, width)`` of the ranks ``0 .. n_words - 1``.
+
+    ``width // 2`` angular frequencies, log-spaced between one turn per
+    ~12 600 ranks and one per ~19 ranks (wavelengths 2000 to 3 ranks, in
+    radians per rank ``1/2000 .. 1/3``); the sines, then the cosines (a
+    last zero column for an odd width). Codes of neighbouring ranks are
+    close, and the dot product of two codes peaks where the ranks agree.
+
+    Examples
+    --------
+    >>> codes = rank_codes(5, 4)
+    >>> codes.shape
+    torch.Size([5, 4])
+    >>> bool((codes[0] @ codes.T).argmax() == 0)
+    True
+    """
+    half = width // 2
+    omega = torch.logspace(np.log10(1 / 2000), np.log10(1 / 3), max(half, 1))[:half]
+    ranks = torch.arange(n_words, dtype=torch.float64)[:, None]
+    codes = [torch.sin(ranks * omega), torch.cos(ranks * omega)]
+    if width % 2:
+        codes.append(torch.zeros(n_words, 1, dtype=torch.float64))
+    return torch.cat(codes, dim=1).float()
 
 
 def _refuse(bad: np.ndarray, what: str, X: np.ndarray, names, owner: str) -> None:
