@@ -60,6 +60,171 @@ def _filters_in(estimator) -> list[MedianSlopeFilter]:
     return found
 
 
+# Rows on which a compiled row path (_RowPath) is checked against the
+# pandas pipeline before it is trusted alone.
+ROW_PATH_CHECKS = 3
+
+
+class _RowPath:
+    """The row-wise preprocessing of a pipeline as numpy on one row.
+
+    The pipeline steps (LidarDecimator, QuatToYaw, SelectColumns,
+    StandardScaler, CmTokenizer) transform one-row DataFrames of ~1400
+    columns; their validation and pandas bookkeeping cost ~10 ms per row,
+    while the arithmetic is a gather and a few vector operations. This
+    compiles the fitted steps, for the synchronized columns of the
+    streaming estimator, into index arrays and does the arithmetic only.
+    :meth:`from_pipeline` returns None for a step it does not know; a row
+    it cannot vouch for (a non-finite value, a bad quaternion) goes through
+    the pipeline itself, which raises or warns as offline.
+    """
+
+    def __init__(self, ops, names):
+        self.ops = ops
+        self.names = names
+
+    @classmethod
+    def from_pipeline(cls, pre, columns) -> _RowPath | None:
+        from sklearn.preprocessing import StandardScaler
+
+        from .preprocessing._columns import SelectColumns
+        from .preprocessing._lidar import LidarDecimator
+        from .preprocessing._quaternion import QuatToYaw
+        from .preprocessing._tokenizer import CmTokenizer
+
+        names = [str(c) for c in columns]
+        ops = []
+        for _, step in pre.steps:
+            if step == "passthrough" or step is None:
+                continue
+            position = {n: i for i, n in enumerate(names)}
+            if isinstance(step, LidarDecimator):
+                op, names = cls._lidar(step, names, position)
+            elif isinstance(step, QuatToYaw):
+                op, names = cls._quaternion(step, names, position)
+            elif type(step) is SelectColumns:
+                if any(n not in position for n in step.columns_):
+                    return None
+                index = np.asarray([position[n] for n in step.columns_])
+                op, names = (lambda v, index=index: v[index]), list(step.columns_)
+            elif type(step) is StandardScaler:
+                op = cls._scaler(step)
+            elif type(step) is CmTokenizer:
+                op = cls._tokenizer(step)
+            else:
+                return None
+            if op is None:
+                return None
+            ops.append(op)
+        return cls(ops, [str(n) for n in names])
+
+    @staticmethod
+    def _lidar(step, names, position):
+        from .preprocessing._lidar import invalid_ranges
+
+        out = [str(n) for n in step.columns_]
+        if any(n not in position for n in out):
+            return None, names
+        index = np.asarray([position[n] for n in out])
+        beams = []
+        for topic in step._steps():
+            kept = {str(b) for b in step.beams_[topic]}
+            where = np.asarray([i for i, n in enumerate(out) if n in kept])
+            lo, hi = step.range_limits_[topic]
+            beams.append((where, lo, hi, step._fill_value(topic)))
+
+        def op(values):
+            values = values[index]  # a new array: the caller's stays
+            for where, lo, hi, fill in beams:
+                readings = values[where]
+                bad = invalid_ranges(readings, lo, hi)
+                readings[bad] = fill
+                values[where] = readings
+            return values
+
+        return op, out
+
+    @staticmethod
+    def _quaternion(step, names, position):
+        from ._angles import quat_to_yaw
+        from .preprocessing._quaternion import quaternion_columns
+
+        out = [str(n) for n in step.columns_]
+        sources = {}
+        for topic in step.topics:
+            q = quaternion_columns(topic)
+            if any(c not in position for c in q):
+                return None, names
+            sources[column_name(topic)] = np.asarray([position[c] for c in q])
+        keep = np.asarray([position.get(n, -1) for n in out])
+        yaws = [(i, sources[n]) for i, n in enumerate(out) if n in sources]
+        if len(yaws) != len(sources) or (keep[[i for i, _ in yaws]] != -1).any():
+            return None, names
+        degrees = step.degrees
+
+        def op(values):
+            out_values = values[np.maximum(keep, 0)]
+            for i, q_index in yaws:
+                # (4, 1): one-element arrays, as the pipeline computes a row,
+                # so that the same vectorized loops give the same bits.
+                q = values[q_index][:, None]
+                if not np.isfinite(q).all() or not q.any():
+                    return None  # the pipeline names the bad quaternion
+                yaw = quat_to_yaw(*q)
+                if degrees:
+                    yaw = wrap_angle(np.degrees(yaw), degrees=True)
+                out_values[i] = yaw[0]
+            return out_values
+
+        return op, out
+
+    @staticmethod
+    def _scaler(step):
+        mean = step.mean_ if step.with_mean else None
+        scale = step.scale_ if step.with_std else None
+
+        def op(values):
+            values = np.array(values, dtype=np.float64)
+            if mean is not None:
+                values -= mean
+            if scale is not None:
+                values /= scale
+            return values
+
+        return op
+
+    @staticmethod
+    def _tokenizer(step):
+        from .preprocessing._tokenizer import UNK_ID
+
+        def op(values):
+            if not np.isfinite(values).all():
+                return None  # the pipeline names the column
+            words, n_clipped = step._words(np.asarray(values, np.float64)[None, :])
+            step._warn_clipped(n_clipped, "transform")
+            ids = step._ids(words)
+            step._warn_unknown(ids == UNK_ID)
+            return ids[0]
+
+        return op
+
+    def __call__(self, values: np.ndarray) -> np.ndarray | None:
+        """The features of the synchronized row ``values`` (float64, in the
+        streaming estimator's column order); None: use the pipeline."""
+        for op in self.ops:
+            values = op(values)
+            # Invalid laser readings are replaced by the first op; anything
+            # else non-finite is for the pipeline to refuse, naming it.
+            if values is None or not np.isfinite(values).all():
+                return None
+        return values
+
+
+def column_name(topic: str) -> str:
+    """The yaw column QuatToYaw writes for ``topic``."""
+    return f"{topic}.yaw"
+
+
 class _Branch:
     """One pipeline run row by row: its feature window and raw-prediction ring."""
 
@@ -82,19 +247,71 @@ class _Branch:
         self.features: deque = deque(maxlen=self.window)
         self.raw: deque = deque(maxlen=length if self.filter is not None else 1)
 
-    def step(self, row: pd.DataFrame) -> np.ndarray:
-        """The filtered prediction for the newest synchronized ``row``."""
-        features = row if self.pre is None else self.pre.transform(row)
-        self.features.append(features)
-        if self.window > 1 and len(self.features) > 1:
-            features = pd.concat(self.features, ignore_index=True)
-        out = np.asarray(self.net.predict(features), dtype=np.float64)[-1]
+    def compile(self, columns) -> None:
+        """Build the numpy row path for the synchronized ``columns``."""
+        self.path = None
+        self.n_checked = 0
+        if self.pre is not None:
+            try:
+                self.path = _RowPath.from_pipeline(self.pre, columns)
+            except (AttributeError, KeyError, TypeError, ValueError):
+                self.path = None  # an unusual fitted step: the pipeline alone
+
+    def _features(self, row: pd.DataFrame, values: np.ndarray | None):
+        """The feature row as a 1-D array (row path) or a one-row DataFrame."""
+        if self.pre is None:
+            return row
+        fast = None
+        path = getattr(self, "path", None)
+        if path is not None and values is not None:
+            fast = path(values)
+        if fast is not None and self.n_checked >= ROW_PATH_CHECKS:
+            return fast
+        features = self.pre.transform(row)
+        if fast is not None:
+            # Trusted only once it gave the pipeline's own values.
+            same = list(map(str, features.columns)) == path.names and np.array_equal(
+                features.to_numpy()[0], fast
+            )
+            self.n_checked += 1
+            if not same:
+                self.path = None
+        return features
+
+    def step(self, row: pd.DataFrame, values: np.ndarray | None = None) -> np.ndarray:
+        """The filtered prediction for the newest synchronized ``row``
+        (``values``: the same row as one float64 array)."""
+        features = self._features(row, values)
+        if isinstance(features, pd.DataFrame) and self.pre is not None:
+            features = features.to_numpy()[0]
+        if isinstance(features, pd.DataFrame):  # no preprocessing: the row itself
+            self.features.append(features)
+            if self.window > 1 and len(self.features) > 1:
+                features = pd.concat(self.features, ignore_index=True)
+            out = np.asarray(self.net.predict(features), dtype=np.float64)[-1]
+        else:
+            self.features.append(features)
+            out = self._predict(np.stack(self.features))
         if self.filter is not None:
             self.raw.append(out)
             out = np.asarray(self.filter.filter(np.stack(self.raw)))[-1]
         if self.relative is not None:
             out = self.relative.add_odometry(out, row)
         return out
+
+    def _predict(self, features: np.ndarray) -> np.ndarray:
+        """The network's prediction for the last of the feature rows.
+
+        The rows are an array in the columns of fit (the row path's or the
+        pipeline's, the same values), without the DataFrame's names: those
+        cost more to check than the prediction, and sklearn's notice that
+        they are missing says nothing here.
+        """
+        with warnings.catch_warnings():
+            warnings.filterwarnings(
+                "ignore", message="X does not have valid feature names"
+            )
+            return np.asarray(self.net.predict(features), dtype=np.float64)[-1]
 
     def reset(self) -> None:
         self.features.clear()
@@ -219,6 +436,8 @@ class StreamingPoseEstimator:
         self.topics_ = tuple(sync.topics_)
         self.fields_ = {t: tuple(sync.fields_[t]) for t in self.topics_}
         self._columns = sync.columns_
+        for branch in self._branches:
+            branch.compile(self._columns)
         self._laser = set(sync.laser_topics_)
         self._tolerance = sync.tolerance
         self.reset()
@@ -372,10 +591,12 @@ class StreamingPoseEstimator:
             if message is None or too_old:
                 self.n_skipped_[topic] += 1
                 return None
-        row = self._row(stamp)
+        row, values = self._row(stamp)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", DataWarning)
-            outputs = [np.reshape(branch.step(row), -1) for branch in self._branches]
+            outputs = [
+                np.reshape(branch.step(row, values), -1) for branch in self._branches
+            ]
         self._report(caught)
         self.n_poses_ += 1
         if len(outputs) == 1:  # one pose estimator: x, y, yaw (degrees)
@@ -414,9 +635,10 @@ class StreamingPoseEstimator:
                 "first message"
             )
         values = [np.array([stamp])] + [self._latest[t][1] for t in self.topics_]
-        row = pd.DataFrame(np.concatenate(values)[None, :], columns=self._columns)
+        values = np.concatenate(values)
+        row = pd.DataFrame(values[None, :], columns=self._columns)
         row.attrs = {"laser": {t: dict(self._geometry[t]) for t in self._laser}}
-        return row
+        return row, values
 
     def __repr__(self) -> str:
         return f"StreamingPoseEstimator(model={self.model!r}, history={self.history!r})"
