@@ -20,6 +20,10 @@ TINY = {
         "--duration", "8", "--orientation-epochs", "1", "--position-epochs", "1",
         "--threads", "1",
     ],
+    "bench_fast_demo.py": [
+        "--train-s", "8", "--val-s", "6", "--epochs", "1", "--val-seeds", "2",
+        "--threads", "1",
+    ],
     "bench_io.py": ["--repeat", "1"],
     "bench_long_recording.py": ["--minutes", "0.1", "--chunk-sizes", "200"],
     "bench_preprocessing.py": ["--minutes", "0.2"],

@@ -31,11 +31,13 @@ def test_default_epochs_are_those_of_the_code():
 
 def test_fast_demo_timing_is_stated_once_the_same_way():
     claims = {
-        name: re.findall(r"`--fast`[^.]*?(about \d+ (?:s|minutes?))", text)
+        name: re.findall(
+            r"`--fast`[^.]*?(about \d+ (?:s|minutes?)|under a minute)", text
+        )
         for name, text in PAGES.items()
     }
     stated = {c for found in claims.values() for c in found}
-    assert stated == {"about 30 s"}, claims
+    assert stated == {"under a minute"}, claims
 
 
 def test_fit_writes_the_safe_format_not_a_pickle():
