@@ -164,7 +164,10 @@ default="adam"
     from the argmax, so every prediction is a real position; decoding is
     batched over rows (a loop over the 2 decoder steps only), in chunks of
     256 rows (faster than larger chunks on CPU: the encoder outputs stay in
-    cache).
+    cache). From 16 rows on, the thesis encoder runs as a loop that looks the
+    input side of each step up in a per-word table (``Seq2SeqNet``'s
+    ``_encode_final_state``: two fifths less arithmetic than ``nn.LSTM``,
+    the same state up to float rounding).
 
     On CPU the encoder is trained step by step (``Seq2SeqNet(unroll="auto")``):
     over ~200 steps the gradient decays into float32 subnormals, on which
