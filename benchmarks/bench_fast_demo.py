@@ -91,7 +91,9 @@ def main(argv=None) -> None:
     start = time.perf_counter()
     pipe.fit(X, y)
     seconds = time.perf_counter() - start
-    losses = [round(row["train_loss"], 3) for row in pipe[-1].estimator_.history_]
+    losses = [
+        round(float(row["train_loss"]), 3) for row in pipe[-1].estimator_.history_
+    ]
     print(
         f"train {args.train_s:g} s ({len(X)} rows), {args.epochs} epochs, lr "
         f"{args.lr:g}, embedding_init={args.embedding_init}, order={args.order}: "
