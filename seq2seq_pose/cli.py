@@ -121,6 +121,12 @@ def _build_parser() -> argparse.ArgumentParser:
         "qw; kitti: 12 numbers of the 3x4 pose matrix a line, no stamps",
     )
     predict.add_argument(
+        "--ground-truth",
+        help="poses (as for fit: TUM, CSV, corrected CARMEN log, bag or topic) "
+        "whose pose at the first predicted scan starts a model that integrates "
+        "motion (preset best); only that pose is read",
+    )
+    predict.add_argument(
         "--start-pose",
         nargs=3,
         type=float,
@@ -725,6 +731,15 @@ def _predict(args) -> int:
     out = _output(args.out, args.force)
     bundle = _load_bundle(args.model)
     recording = _read(args.bag, bundle.get("topics"))
+    if args.ground_truth and args.start_pose is not None:
+        raise CommandError("give --ground-truth or --start-pose, not both")
+    if args.ground_truth:
+        truth, note, topic = _load_ground_truth(args.ground_truth, recording, args.bag)
+        if topic is not None and topic != "odom":
+            recording.pop(topic)
+        _check_overlap(truth, recording, args.ground_truth, args.bag)
+        recording["ground_truth"] = truth
+        print(note)
     inputs = bundle.get("inputs")
     if inputs and all(k in recording for k in inputs):
         # The ground truth, when the recording has one, gives a model that

@@ -328,6 +328,20 @@ def test_fit_with_the_best_preset_from_the_recording(run_files, tmp_path, capsys
     assert status == 0, err
     first = pd.read_csv(poses).iloc[0]
     np.testing.assert_allclose(first[["x", "y", "yaw"]].to_numpy(float), [1, -2, 0.5])
+    # Or the ground truth of the run gives it (the pose at the first scan).
+    status, out, err = main(
+        capsys, "predict", "--model", model, "--bag", run_files["bag"],
+        "--start-fraction", "0.6", "--out", poses, "--quiet", "--force",
+        "--ground-truth", run_files["corrected"],
+    )  # fmt: skip
+    assert status == 0, err
+    assert "matched a scan" in out and "odometry's pose" not in err
+    status, out, err = main(
+        capsys, "predict", "--model", model, "--bag", run_files["bag"],
+        "--out", poses, "--quiet", "--force", "--ground-truth",
+        run_files["corrected"], "--start-pose", "0", "0", "0",
+    )  # fmt: skip
+    one_line_error(status, err, "--ground-truth", "--start-pose")
 
 
 def test_start_pose_of_a_model_of_absolute_poses(fitted, run_files, tmp_path, capsys):
