@@ -6,6 +6,14 @@ Each module of the suite tries malformed inputs on one component through
 prints the counts when a module finishes (``pytest -q -s
 tests/test_bad_input_io.py``; without ``-s`` too, through the terminal
 reporter). :func:`cases` gives the hypothesis settings of every property test.
+
+Every generated case must either work as documented (then its output is
+checked) or raise one of the documented exception types with a message that
+names the topic, column, parameter, line or file at fault. An IndexError,
+KeyError, AttributeError or TypeError from deep inside, a hang or a silent NaN
+fails the case. Bugs the suite found are kept as regression tests at the end
+of the component's module, named by the behaviour they guard, each with a
+minimal reproduction of the input that once failed.
 """
 
 from __future__ import annotations

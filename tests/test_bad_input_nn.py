@@ -2,17 +2,8 @@
 parameters, rows and tokens (tiny networks: 1-4 units, one epoch, a few rows, so
 that a fit takes milliseconds).
 
-Part of the property-based bad-input suite (helpers in ``bad_input.py``):
-every generated case must either work as documented (then its output is
-checked) or raise one of the documented exception types with a message that
-names the topic, column, parameter, line or file at fault. An IndexError,
-KeyError, AttributeError or TypeError from deep inside, a hang or a silent NaN
-fails the case. The cases are counted per component and outcome, and the
-counts are printed when the module finishes.
-
-Bugs the suite found here are kept as regression tests at the end, named by
-the behaviour they guard, each with a minimal reproduction of the input that
-once failed.
+What every case must do is in ``bad_input.py``; the regressions the
+suite found here are at the end, named by the behaviour they guard.
 """
 
 from __future__ import annotations

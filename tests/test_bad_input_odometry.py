@@ -1,12 +1,6 @@
 """The bad-input suite on MecanumOdometry.
 
-Part of the property-based bad-input suite (helpers in ``bad_input.py``):
-every generated case must either work as documented (then its output is
-checked) or raise one of the documented exception types with a message that
-names the topic, column, parameter, line or file at fault. An IndexError,
-KeyError, AttributeError or TypeError from deep inside, a hang or a silent NaN
-fails the case. The cases are counted per component and outcome, and the
-counts are printed when the module finishes.
+What every case must do is in ``bad_input.py``.
 """
 
 from __future__ import annotations

@@ -236,20 +236,22 @@ def test_pose_tracker_prefers_matching_over_drifting_odometry(run, frame):
     assert np.abs(poses - drift)[:, :2].max() < 0.5
 
 
-def test_pose_tracker_keeps_odometry_when_scans_are_useless(frame):
-    # Random clutter registers "well" (dense points always have neighbours):
-    # only the time-series validation can tell that it is worse.
+@pytest.mark.parametrize("candidate", ["scan matching", "map"])
+def test_pose_tracker_keeps_odometry_when_scans_are_useless(frame, candidate):
+    # Random clutter registers "well" (dense points always have neighbours),
+    # and makes a map of noise: only the time-series validation can tell
+    # that either is worse.
     X = frame.copy()
     beams = [c for c in X.columns if c.startswith("scan.range_")]
     X[beams] = np.random.default_rng(2).uniform(0.1, 5.0, size=(len(X), len(beams)))
     y = X[TRUTH].to_numpy()
     tracker = PoseTracker(
         matcher=ScanMatcher(scan="scan"),
-        candidates=["odometry", "scan matching"],
+        candidates=["odometry", candidate],
         horizons=(1.0, 5.0),
     ).fit(X, y)
     assert tracker.selected_ == "odometry"
-    assert tracker.matcher_ is None
+    assert tracker.matcher_ is None and tracker.map_points_ is None
 
 
 def test_pose_tracker_clones_and_checks_its_inputs(frame):
@@ -462,22 +464,6 @@ def test_map_candidate_without_a_map_is_the_scan_matching(run, frame):
     np.testing.assert_allclose(
         mapped.predict(X, start=y[0]), chained.predict(X, start=y[0])
     )
-
-
-def test_map_candidate_is_chosen_only_where_it_validates(run, frame):
-    # Random clutter in training makes a map of noise: the CV keeps the
-    # odometry rather than registering to it.
-    X = frame.copy()
-    beams = [c for c in X.columns if c.startswith("scan.range_")]
-    X[beams] = np.random.default_rng(5).uniform(0.1, 5.0, size=(len(X), len(beams)))
-    y = X[TRUTH].to_numpy()
-    tracker = PoseTracker(
-        matcher=ScanMatcher(scan="scan"),
-        candidates=["odometry", "map"],
-        horizons=(1.0, 5.0),
-    ).fit(X, y)
-    assert tracker.selected_ == "odometry"
-    assert tracker.map_points_ is None
 
 
 def test_a_map_model_file_predicts_what_the_model_did(run, revisit, tmp_path):
