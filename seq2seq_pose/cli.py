@@ -480,6 +480,18 @@ def _ground_truth_of_bag(path: Path, topic: str | None) -> tuple:
     return truth, f"{len(truth)} ground-truth poses from {path.name}:{key}", None
 
 
+def _attach_ground_truth(recording: dict, spec: str, bag) -> str:
+    """Load ``spec`` as the recording's ``ground_truth`` topic (checked to
+    overlap its scans); the topic it came from is no input any more. Returns
+    the note on how it was built."""
+    truth, note, topic = _load_ground_truth(spec, recording, bag)
+    if topic is not None and topic != "odom":
+        recording.pop(topic)
+    _check_overlap(truth, recording, spec, bag)
+    recording["ground_truth"] = truth
+    return note
+
+
 def _check_overlap(truth: pd.DataFrame, recording: dict, spec, bag) -> None:
     t0, t1 = _scan_span(recording, bag)
     stamps = truth["stamp"].to_numpy()
@@ -600,12 +612,7 @@ def _fit(args) -> int:
     notes = []
     source = None
     if args.ground_truth:
-        truth, note, topic = _load_ground_truth(args.ground_truth, recording, args.bag)
-        if topic is not None and topic != "odom":  # not an input any more
-            recording.pop(topic)
-        _check_overlap(truth, recording, args.ground_truth, args.bag)
-        recording["ground_truth"] = truth
-        notes.append(note)
+        notes.append(_attach_ground_truth(recording, args.ground_truth, args.bag))
         target = "ground_truth"
     elif config is not None:
         target = config["ground_truth"]["source"]
@@ -734,12 +741,7 @@ def _predict(args) -> int:
     if args.ground_truth and args.start_pose is not None:
         raise CommandError("give --ground-truth or --start-pose, not both")
     if args.ground_truth:
-        truth, note, topic = _load_ground_truth(args.ground_truth, recording, args.bag)
-        if topic is not None and topic != "odom":
-            recording.pop(topic)
-        _check_overlap(truth, recording, args.ground_truth, args.bag)
-        recording["ground_truth"] = truth
-        print(note)
+        print(_attach_ground_truth(recording, args.ground_truth, args.bag))
     inputs = bundle.get("inputs")
     if inputs and all(k in recording for k in inputs):
         # The ground truth, when the recording has one, gives a model that
