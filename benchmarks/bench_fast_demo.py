@@ -1,6 +1,8 @@
-"""How the thesis position network of ``seq2seq-pose demo --fast`` was chosen.
+"""How the thesis position pipeline's open settings were chosen (demo and --fast).
 
-The fast demo has under a minute on 2 cores. This script fits the thesis
+The fast demo has under a minute on 2 cores; the thesis-size demo trains
+600 s runs for 20 epochs (``--train-s 600 --val-s 600 --epochs 20``). This
+script fits the thesis
 position pipeline (:func:`~seq2seq_pose.pipelines.make_position_pipeline`)
 on a simulated training run with the settings given (those the thesis leaves
 open: run length, epochs, learning rate, the embeddings' initialization, the
@@ -30,14 +32,14 @@ import torch
 
 from seq2seq_pose import DataWarning, PoseModel
 from seq2seq_pose.datasets import make_monarch_run
-from seq2seq_pose.experiment import (
-    FAST_DURATIONS,
-    FAST_EPOCHS,
-    FAST_FEATURES,
-    FAST_POSITION,
-    pearson_r,
+from seq2seq_pose.experiment import FAST_DURATIONS, FAST_EPOCHS, pearson_r
+from seq2seq_pose.metrics import rmse
+from seq2seq_pose.pipelines import (
+    POSITION_FEATURES,
+    POSITION_SETTINGS,
+    make_position_pipeline,
+    predict_stages,
 )
-from seq2seq_pose.pipelines import make_position_pipeline, predict_stages
 
 
 def frame(duration: float, kind: str, seed: int):
@@ -53,11 +55,11 @@ def main(argv=None) -> None:
     parser.add_argument("--train-s", type=float, default=FAST_DURATIONS[0])
     parser.add_argument("--val-s", type=float, default=FAST_DURATIONS[1])
     parser.add_argument("--epochs", type=int, default=FAST_EPOCHS["position"])
-    parser.add_argument("--lr", type=float, default=FAST_POSITION["lr"])
+    parser.add_argument("--lr", type=float, default=POSITION_SETTINGS["lr"])
     parser.add_argument(
         "--embedding-init",
         choices=("random", "numeric"),
-        default=FAST_POSITION["embedding_init"],
+        default=POSITION_SETTINGS["embedding_init"],
     )
     parser.add_argument(
         "--order",
@@ -81,7 +83,9 @@ def main(argv=None) -> None:
     if args.test:
         runs["test (demo)"] = frame(args.val_s, "test", args.seed + 1)
     pipe = make_position_pipeline(
-        select__features="thesis" if args.order == "thesis" else list(FAST_FEATURES),
+        select__features=(
+            "thesis" if args.order == "thesis" else list(POSITION_FEATURES)
+        ),
         model__estimator__max_epochs=args.epochs,
         model__estimator__lr=args.lr,
         model__estimator__batch_size=args.batch_size,
@@ -100,18 +104,28 @@ def main(argv=None) -> None:
         f"fit {seconds:.1f} s ({torch.get_num_threads()} thread(s)); train loss "
         f"{losses}"
     )
-    print(f"{'run':<16}{'raw r x':>9}{'raw r y':>9}{'filt r x':>10}{'filt r y':>10}")
+    print(
+        f"{'run':<16}{'raw r x':>9}{'raw r y':>9}{'filt r x':>10}{'filt r y':>10}"
+        f"{'filt x m':>10}{'filt y m':>10}{'raw std x':>11}{'raw std y':>11}"
+    )
     for name, (X_run, y_run) in runs.items():
         stages = predict_stages(pipe, X_run)
         r = {
             stage: [pearson_r(y_run[:, i], stages[stage][:, i]) for i in range(2)]
             for stage in ("raw", "filtered")
         }
+        error = rmse(y_run, stages["filtered"])
+        spread = stages["raw"].std(axis=0) / y_run.std(axis=0)
         print(
             f"{name:<16}{r['raw'][0]:9.3f}{r['raw'][1]:9.3f}"
             f"{r['filtered'][0]:10.3f}{r['filtered'][1]:10.3f}"
+            f"{error[0]:10.3f}{error[1]:10.3f}{spread[0]:11.2f}{spread[1]:11.2f}"
         )
-    print("(the demo asks for r >= 0.8 after the filters; nan: a constant prediction)")
+    print(
+        "(r: Pearson r against the target, nan for a constant prediction; filt x/y "
+        "m: RMSE after both filters; raw std: the raw output's standard deviation "
+        "over the target's)"
+    )
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ __getattr__, __dir__, __all__ = attach(
         "LidarDecimator": ".preprocessing._lidar",
         "QuatToYaw": ".preprocessing._quaternion",
         "SelectColumns": ".preprocessing._columns",
+        "WeightColumns": ".preprocessing._columns",
         "CmTokenizer": ".preprocessing._tokenizer",
         "MecanumOdometry": ".odometry._kinematics",
         "LSTMOrientationRegressor": ".nn._orientation",

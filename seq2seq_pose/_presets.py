@@ -196,11 +196,15 @@ def _extent(rec, truth) -> float:
 
 
 def _thesis(rec, lasers, odom, truth, random_state) -> PoseModel:
-    from .pipelines import make_orientation_pipeline, make_position_pipeline
+    from .pipelines import (
+        make_orientation_pipeline,
+        make_position_pipeline,
+        odometry_position_last,
+    )
 
     if set(lasers) == {"scan", "scan2"} and odom == "odom":
-        # The thesis robot itself: every default is the thesis's.
-        common, clip = {}, {}
+        # The thesis robot itself: every default is the pipelines'.
+        common, clip, order = {}, {}, {}
     else:
         steps = {
             t: max(
@@ -222,6 +226,8 @@ def _thesis(rec, lasers, odom, truth, random_state) -> PoseModel:
             "yaw__topics": (odom,),
             "select__features": features,
         }
+        # The translator reads the odometry position last, as by default.
+        order = {"select__features": odometry_position_last(features)}
         # Words of 1 cm covering the targets' extent with a margin (the
         # thesis's +-9.99 m is the default).
         clip = {
@@ -236,7 +242,7 @@ def _thesis(rec, lasers, odom, truth, random_state) -> PoseModel:
     return PoseModel(
         sync=SyncTopics(reference=slowest),
         orientation=make_orientation_pipeline(**common, **seed),
-        position=make_position_pipeline(**common, **clip, **seed),
+        position=make_position_pipeline(**(common | order), **clip, **seed),
         ground_truth=truth,
         inputs=[*lasers, odom],
     )

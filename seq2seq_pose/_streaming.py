@@ -69,7 +69,7 @@ class _RowPath:
     """The row-wise preprocessing of a pipeline as numpy on one row.
 
     The pipeline steps (LidarDecimator, QuatToYaw, SelectColumns,
-    StandardScaler, CmTokenizer) transform one-row DataFrames of ~1400
+    StandardScaler, WeightColumns, CmTokenizer) transform one-row DataFrames of ~1400
     columns; their validation and pandas bookkeeping cost ~10 ms per row,
     while the arithmetic is a gather and a few vector operations. This
     compiles the fitted steps, for the synchronized columns of the
@@ -87,7 +87,7 @@ class _RowPath:
     def from_pipeline(cls, pre, columns) -> _RowPath | None:
         from sklearn.preprocessing import StandardScaler
 
-        from .preprocessing._columns import SelectColumns
+        from .preprocessing._columns import SelectColumns, WeightColumns
         from .preprocessing._lidar import LidarDecimator
         from .preprocessing._quaternion import QuatToYaw
         from .preprocessing._tokenizer import CmTokenizer
@@ -109,6 +109,8 @@ class _RowPath:
                 op, names = (lambda v, index=index: v[index]), list(step.columns_)
             elif type(step) is StandardScaler:
                 op = cls._scaler(step)
+            elif type(step) is WeightColumns:
+                op = lambda v, weights=step.weights_: v * weights  # noqa: E731
             elif type(step) is CmTokenizer:
                 op = cls._tokenizer(step)
             else:

@@ -51,29 +51,13 @@ THESIS_RMSE = {"x": 0.31688, "y": 0.28260}
 THESIS_TRAINING_HOURS = {"orientation": 1.0, "position": 2.5}
 DATASETS = ("sim", "intel", "optiodom")
 STAGES = ("raw", "median", "filtered")
-# What --fast changes (see run_experiment): run lengths (s), epochs, and two
-# settings of the translator that the thesis leaves open. They were chosen on
-# validation runs (make_monarch_run(60, "test", random_state=seed + 2 and
-# seed + 3): neither the training nor the test run), by the Pearson r of x
-# and y; the measurements are in the method page's Reproduction section.
-# With the thesis's settings (150 s, lr 1e-3, torch's random embeddings) the
-# translator predicted one constant position in this time budget.
+# What --fast changes (see run_experiment): run lengths (s) and epochs. They
+# were chosen on validation runs (make_monarch_run(60, "test", random_state=
+# seed + 2 and seed + 3): neither the training nor the test run), by the
+# Pearson r of x and y; the measurements are in the method page's
+# Reproduction section.
 FAST_DURATIONS = (300.0, 60.0)
 FAST_EPOCHS = {"orientation": 10, "position": 2}
-FAST_POSITION = {"lr": 1e-2, "embedding_init": "numeric"}
-# The thesis input vector (eq. 3.6) in another reading order: the odometry
-# position last, so that the encoder's final state, which is all the decoder
-# gets, has just read it (in the thesis order the yaw, speeds and stamp follow).
-FAST_FEATURES = [
-    "scan.range_*",
-    "scan2.range_*",
-    "odom.yaw",
-    "odom.vx",
-    "odom.vy",
-    "stamp",
-    "odom.x",
-    "odom.y",
-]
 
 
 @dataclass
@@ -133,11 +117,6 @@ def _smoke_test(dataset: str, method: str, durations) -> str:
             f", {FAST_EPOCHS['orientation']} orientation and "
             f"{FAST_EPOCHS['position']} position epochs"
         )
-    if method == "thesis" and dataset == "sim":
-        epochs += (
-            f" (position network: lr {FAST_POSITION['lr']:g}, numeric embedding "
-            "codes, the odometry position read last)"
-        )
     if dataset == "sim":
         train, test = durations or FAST_DURATIONS
         runs = f"simulated runs of {train:g} s and {test:g} s"
@@ -167,17 +146,14 @@ def _intel_data():
     return train, test, None
 
 
-def _epochs(fast: bool, tuned: bool = False) -> tuple[dict, dict]:
-    """The pipelines' parameters for ``fast``: fewer epochs, and with
-    ``tuned`` the translator settings of :data:`FAST_POSITION` (validated for
-    the thesis networks on the simulated room only)."""
+def _epochs(fast: bool) -> tuple[dict, dict]:
+    """The pipelines' parameters for ``fast``: fewer epochs."""
     if not fast:
         return {}, {}
-    position = {"model__estimator__max_epochs": FAST_EPOCHS["position"]}
-    if tuned:
-        position |= {f"model__estimator__{k}": v for k, v in FAST_POSITION.items()}
-        position["select__features"] = list(FAST_FEATURES)
-    return {"model__estimator__max_epochs": FAST_EPOCHS["orientation"]}, position
+    return (
+        {"model__estimator__max_epochs": FAST_EPOCHS["orientation"]},
+        {"model__estimator__max_epochs": FAST_EPOCHS["position"]},
+    )
 
 
 def make_demo_model(
@@ -195,7 +171,7 @@ def make_demo_model(
     of 8 tokens per encoder step) decodes the correction of x, y and yaw to
     the odometry pose, with unclipped target words: the fastest to train.
     """
-    model = _thesis_model(dataset, fast, tuned=not (relative or joint))
+    model = _thesis_model(dataset, fast)
     if joint:
         pose = make_joint_pipeline(model)
         return model.set_params(orientation=None, position=None, pose=pose)
@@ -220,15 +196,20 @@ def make_joint_pipeline(thesis: PoseModel) -> OdometryRelative:
     return make_pose_pipeline(
         relative=True,
         decimate__steps=params["decimate__steps"],
-        select__features=params["select__features"],
+        # eq. 3.6's order, as the orientation pipeline reads it
+        select__features=thesis.orientation.get_params()["select__features"],
         model__estimator__front_end_stride=8,
     )
 
 
-def _thesis_model(dataset: str, fast: bool, tuned: bool = True) -> PoseModel:
-    from .pipelines import make_orientation_pipeline, make_position_pipeline
+def _thesis_model(dataset: str, fast: bool) -> PoseModel:
+    from .pipelines import (
+        make_orientation_pipeline,
+        make_position_pipeline,
+        odometry_position_last,
+    )
 
-    orientation_params, position_params = _epochs(fast, tuned and dataset == "sim")
+    orientation_params, position_params = _epochs(fast)
     if dataset == "sim":
         return PoseModel(
             orientation=make_orientation_pipeline(**orientation_params),
@@ -242,7 +223,12 @@ def _thesis_model(dataset: str, fast: bool, tuned: bool = True) -> PoseModel:
             sync=SyncTopics(**settings["sync"]),
             orientation=make_orientation_pipeline(**common, **orientation_params),
             position=make_position_pipeline(
-                **common, **position_params, **settings["position"]
+                **common,
+                **position_params,
+                **settings["position"],
+            ).set_params(
+                # the translator reads the odometry position last, as by default
+                select__features=odometry_position_last(common["select__features"])
             ),
             ground_truth=settings["ground_truth"],
             inputs=settings["inputs"],
@@ -303,6 +289,20 @@ def _score(
             f"{axis} Pearson r",
             lambda yaw, xy, i=i: pearson_r(xy_true[:, i], xy[:, i]),
         )
+    # A collapsed network (a constant, or a few memorized positions) has a
+    # spread far from the target's: issue 15 asks for it within 30 %.
+    for i, axis in enumerate("xy"):
+        row(
+            f"{axis} std / target's",
+            lambda yaw, xy, i=i: _spread(xy_true[:, i], xy[:, i]),
+        )
+
+
+def _spread(target, prediction) -> float:
+    """The standard deviation of ``prediction`` over that of ``target`` (NaN
+    for a constant target)."""
+    scale = float(np.std(target))
+    return float(np.std(prediction)) / scale if scale > 0 else float("nan")
 
 
 def pearson_r(target, prediction) -> float:
@@ -355,11 +355,9 @@ def run_experiment(
         :func:`run_optiodom`).
     fast : bool, default=False
         A smoke test: shorter runs (:data:`FAST_DURATIONS`) and fewer epochs
-        (:data:`FAST_EPOCHS`), under a minute on 2 cores. On ``"sim"`` the
-        thesis position network also gets settings the thesis leaves open,
-        chosen on validation runs for this budget (:data:`FAST_POSITION`,
-        :data:`FAST_FEATURES`): its filtered x and y then follow the target
-        (the table's Pearson r). Not the thesis's figures.
+        (:data:`FAST_EPOCHS`), under a minute on 2 cores; its filtered x and
+        y follow the target (the table's Pearson r). Not the thesis's
+        figures.
     seed : int, default=0
         Seeds the simulated runs and the networks.
     verbose : int, default=0
@@ -368,7 +366,7 @@ def run_experiment(
         Overrides :func:`make_demo_model`.
     durations : tuple of 2 float or None, default=None
         Seconds of the simulated train and test runs; None: 600 and 600
-        (the thesis's size), or 150 and 60 with ``fast``.
+        (the thesis's size), or 300 and 60 with ``fast``.
     relative : bool, default=False
         Beyond the thesis: the networks learn the correction to the wheel
         odometry (see :func:`make_demo_model`).

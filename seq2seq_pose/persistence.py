@@ -77,6 +77,7 @@ TRUSTED_TYPES = (
     "seq2seq_pose.nn._position.Seq2SeqPositionTranslator",
     "seq2seq_pose.odometry._kinematics.MecanumOdometry",
     "seq2seq_pose.preprocessing._columns.SelectColumns",
+    "seq2seq_pose.preprocessing._columns.WeightColumns",
     "seq2seq_pose.preprocessing._lidar.LidarDecimator",
     "seq2seq_pose.preprocessing._quaternion.QuatToYaw",
     "seq2seq_pose.preprocessing._sync.SyncTopics",

@@ -10,16 +10,27 @@ pipeline       steps (names in brackets, for ``set_params``)
 =============  =============================================================
 orientation    [decimate] LidarDecimator -> [yaw] QuatToYaw ->
                [select] SelectColumns -> [scale] StandardScaler ->
-               [model] MedianSlopeFilter(LSTMOrientationRegressor,
+               [weigh] WeightColumns (laser beams x 0.03) ->
+               [model] MedianSlopeFilter(LSTMOrientationRegressor(lr=1e-2),
                median_window=15, max_slope=None): yaw in degrees
 position       [decimate] LidarDecimator -> [yaw] QuatToYaw ->
                [select] SelectColumns -> [tokenize] CmTokenizer ->
-               [model] MedianSlopeFilter(Seq2SeqPositionTranslator,
+               [model] MedianSlopeFilter(Seq2SeqPositionTranslator(lr=1e-2,
+               embedding_init="numeric"),
                median_window=25, slope_window=65, max_slope=0.1): x, y in m
 pose           beyond the thesis (§5.2): the position pipeline whose one
                network decodes x, y (cm words) and yaw (whole-degree words);
                yaw filtered on the circle: x, y in m, yaw in degrees
 =============  =============================================================
+
+The settings the thesis fixes are the defaults. Some it leaves open were
+chosen on validation runs of the simulated room, neither the training nor the
+test run (:data:`ORIENTATION_SCAN_WEIGHT`, :data:`ORIENTATION_LR`,
+:data:`POSITION_SETTINGS`, :data:`POSITION_FEATURES`; the method page's
+Reproduction section has the measurements): ``make_orientation_pipeline(
+weigh="passthrough", model__estimator__lr=1e-3)`` and
+``make_position_pipeline(select__features="thesis", model__estimator__lr=1e-3,
+model__estimator__embedding_init="random")`` are the pipelines without them.
 
 The thesis filters the yaw with the median only (section 4.1) and the
 positions with the median and then the slope filter (section 4.2). The
@@ -46,17 +57,22 @@ from sklearn.preprocessing import StandardScaler
 from ._angles import yaw_for_network
 from ._relative import OdometryRelative
 from ._structure import predict_stages, row_context
-from ._validation import column, require_columns
+from ._validation import LASER_PREFIX, column, require_columns
 from .exceptions import ConfigError, RecordingError
 from .filters._median_slope import MedianSlopeFilter
 from .nn._orientation import LSTMOrientationRegressor
 from .nn._position import Seq2SeqPositionTranslator
-from .preprocessing._columns import SelectColumns
+from .preprocessing._columns import SelectColumns, WeightColumns
 from .preprocessing._lidar import LidarDecimator
 from .preprocessing._quaternion import QuatToYaw
 from .preprocessing._tokenizer import CmTokenizer
 
 __all__ = [
+    "ORIENTATION_LR",
+    "ORIENTATION_SCAN_WEIGHT",
+    "POSITION_FEATURES",
+    "POSITION_SETTINGS",
+    "odometry_position_last",
     "make_orientation_pipeline",
     "make_pose_pipeline",
     "make_position_pipeline",
@@ -67,6 +83,37 @@ __all__ = [
     "predict_stages",
     "row_context",
 ]
+
+
+# The orientation network's settings that the thesis leaves open (the weight
+# is that of every laser beam column, any topic). After the
+# StandardScaler each of the ~190 laser beams has the variance of the odometry
+# yaw, and with all of them at weight 1 the LSTM fits the training path from
+# the beams (2-7 degrees) and misses a validation path by 40-50 degrees; with
+# the beams at 0.03 and Adam at 1e-2 it reads the yaw and reaches 7-9 degrees
+# after the median filter (three seeds, two validation runs).
+ORIENTATION_SCAN_WEIGHT = 0.03
+ORIENTATION_LR = 1e-2
+# The translator's: at the Keras lr of 1e-3 and with torch's random embeddings
+# it predicts a few memorized positions (x 1.14 m, y 0.36 m, x r 0.07 on a
+# validation run); at 1e-2 and with numeric codes of the words it follows them
+# (x 0.28 m, y 0.29 m, r 0.95 / 0.90).
+POSITION_SETTINGS = {"lr": 1e-2, "embedding_init": "numeric"}
+# The order in which the translator's encoder reads the thesis input vector
+# (eq. 3.6's values): the odometry position last, so that the encoder's final
+# state, all that the decoder gets, has just read it (in eq. 3.6's order the
+# yaw, speeds and stamp follow it). On the validation run: x / y 0.13 / 0.19 m
+# after the filters, against 0.28 / 0.29 m in eq. 3.6's order.
+POSITION_FEATURES = (
+    "scan.range_*",
+    "scan2.range_*",
+    "odom.yaw",
+    "odom.vx",
+    "odom.vy",
+    "stamp",
+    "odom.x",
+    "odom.y",
+)
 
 
 def make_orientation_pipeline(**params) -> Pipeline:
@@ -88,7 +135,9 @@ def make_orientation_pipeline(**params) -> Pipeline:
     --------
     >>> pipe = make_orientation_pipeline(model__median_window=9)
     >>> [name for name, _ in pipe.steps]
-    ['decimate', 'yaw', 'select', 'scale', 'model']
+    ['decimate', 'yaw', 'select', 'scale', 'weigh', 'model']
+    >>> pipe.named_steps["weigh"].weights
+    {'*.range_*': 0.03}
     >>> pipe.named_steps["model"].max_slope is None
     True
     """
@@ -99,14 +148,35 @@ def make_orientation_pipeline(**params) -> Pipeline:
             ("select", SelectColumns()),
             ("scale", StandardScaler()),
             (
+                "weigh",
+                WeightColumns(weights={f"*.{LASER_PREFIX}*": ORIENTATION_SCAN_WEIGHT}),
+            ),
+            (
                 "model",
                 MedianSlopeFilter(
-                    LSTMOrientationRegressor(), median_window=15, max_slope=None
+                    LSTMOrientationRegressor(lr=ORIENTATION_LR),
+                    median_window=15,
+                    max_slope=None,
                 ),
             ),
         ]
     )
     return pipeline.set_output(transform="pandas").set_params(**params)
+
+
+def odometry_position_last(features) -> list[str]:
+    """``features`` (names or patterns) with the odometry position moved to the
+    end, in the order of :data:`POSITION_FEATURES`: the ``*.x`` and ``*.y``
+    entries last, everything else as it was.
+
+    Examples
+    --------
+    >>> odometry_position_last(["scan.range_*", "wheels.x", "wheels.y", "stamp"])
+    ['scan.range_*', 'stamp', 'wheels.x', 'wheels.y']
+    """
+    features = [str(f) for f in features]
+    position = [f for f in features if f.endswith((".x", ".y"))]
+    return [f for f in features if f not in position] + position
 
 
 def make_position_pipeline(**params) -> Pipeline:
@@ -130,17 +200,19 @@ def make_position_pipeline(**params) -> Pipeline:
     >>> pipe = make_position_pipeline(model__estimator__hidden_size=32)
     >>> pipe.named_steps["model"].estimator.hidden_size
     32
+    >>> pipe.named_steps["model"].estimator.embedding_init
+    'numeric'
     """
     pipeline = Pipeline(
         [
             ("decimate", LidarDecimator()),
             ("yaw", QuatToYaw()),
-            ("select", SelectColumns()),
+            ("select", SelectColumns(features=list(POSITION_FEATURES))),
             ("tokenize", CmTokenizer()),
             (
                 "model",
                 MedianSlopeFilter(
-                    Seq2SeqPositionTranslator(),
+                    Seq2SeqPositionTranslator(**POSITION_SETTINGS),
                     median_window=25,
                     slope_window=65,
                     max_slope=0.1,
@@ -192,6 +264,11 @@ def make_pose_pipeline(*, relative: bool = False, **params):
     ('odom.x', 'odom.y', 'odom.yaw')
     """
     pipeline = make_position_pipeline(
+        # Its own translator settings: the Keras lr and torch's embeddings, with
+        # which its variants were compared (benchmarks/bench_architectures.py).
+        select__features="thesis",
+        model__estimator__lr=1e-3,
+        model__estimator__embedding_init="random",
         model__estimator__target_scale=(100, 100, 1),
         model__max_slope=[0.1, 0.1, np.inf],
         model__angular=[None, None, "degrees"],

@@ -25,6 +25,10 @@ TINY = {
         "--threads", "1",
     ],
     "bench_io.py": ["--repeat", "1"],
+    "bench_orientation.py": [
+        "--train-s", "8", "--val-s", "6", "--epochs", "1", "--val-seeds", "2",
+        "--threads", "1",
+    ],
     "bench_long_recording.py": ["--minutes", "0.1", "--chunk-sizes", "200"],
     "bench_preprocessing.py": ["--minutes", "0.2"],
     "bench_streaming.py": ["--fit-duration", "6", "--duration", "5"],

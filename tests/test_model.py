@@ -227,9 +227,15 @@ def test_run_experiment_and_report(tmp_path):
     table = result.table
     assert set(table["reference"]) == {"target", "true pose"}
     assert {"raw", "median", "filtered"} <= set(table.columns)
-    assert np.isfinite(table[["raw", "median", "filtered"]].to_numpy()).all()
+    # Pearson r is NaN for a constant prediction (one epoch may give one).
+    errors = table[~table.metric.str.contains("Pearson")]
+    assert np.isfinite(errors[["raw", "median", "filtered"]].to_numpy()).all()
     x_row = table[(table.metric == "x RMSE (m)") & (table.reference == "target")]
     assert x_row["thesis"].item() == pytest.approx(0.31688)
+    # the spread of the predictions against the target's (collapse shows as ~0)
+    spread = table[(table.metric == "x std / target's") & (table.reference == "target")]
+    assert spread["odometry"].item() == pytest.approx(1.0, abs=0.2)
+    assert (spread[["raw", "median", "filtered"]].to_numpy() >= 0).all()
     assert "| metric |" in format_table(table)
     report = write_report(result, tmp_path / "out")
     assert report.read_text().count("![") == 5

@@ -57,6 +57,7 @@ def _unfitted():
 
     return {
         "SelectColumns": s2p.SelectColumns(features=["odom.x"]),
+        "WeightColumns": s2p.WeightColumns(weights={"odom.*": 0.5}),
         "MedianSlopeFilter": s2p.MedianSlopeFilter(LinearRegression(), causal=True),
         "PoseFusion": s2p.PoseFusion(mode="filter"),
         "MecanumOdometry": s2p.MecanumOdometry(wheel_radius=0.06),

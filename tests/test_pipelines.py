@@ -207,3 +207,71 @@ def test_relative_pose_pipeline_learns_the_correction_to_the_odometry():
     # a clip given by the caller wins over the relative default
     pipe = make_pose_pipeline(relative=True, model__estimator__target_clip=500)
     assert pipe.estimator.named_steps["model"].estimator.target_clip == 500
+
+
+# -- WeightColumns (the orientation pipeline's beam weights) ---
+def test_weight_columns_weighs_the_matching_columns_first_pattern_first():
+    from seq2seq_pose import WeightColumns
+
+    X = pd.DataFrame(
+        {
+            "scan.range_0": [2.0, -4.0],
+            "scan2.range_3": [1.0, 1.0],
+            "odom.yaw": [3.0, 5.0],
+        }
+    )
+    weigh = WeightColumns(weights={"scan2.*": 10.0, "*.range_*": 0.5}).fit(X)
+    np.testing.assert_array_equal(weigh.weights_, [0.5, 10.0, 1.0])
+    out = weigh.set_output(transform="pandas").transform(X)
+    assert list(out.columns) == list(X.columns)
+    np.testing.assert_array_equal(out.to_numpy(), [[1.0, 10.0, 3.0], [-2.0, 10.0, 5.0]])
+    assert list(weigh.get_feature_names_out()) == list(X.columns)
+    # A pattern that matches nothing weighs nothing; float32 stays float32.
+    lone = WeightColumns(weights={"*.range_*": 0.5}).fit(X[["odom.yaw"]])
+    np.testing.assert_array_equal(lone.weights_, [1.0])
+    assert (
+        WeightColumns({"x0": 2.0}).fit_transform(np.ones((2, 1), np.float32)).dtype
+        == np.float32
+    )
+
+
+@pytest.mark.parametrize(
+    "weights, match",
+    [
+        ({"a": "heavy"}, "weight of 'a' must be a finite number"),
+        ({"a": np.inf}, "finite number"),
+        ({"a": True}, "map column names or patterns"),
+        ({3: 1.0}, "map column names or patterns"),
+    ],
+)
+def test_weight_columns_names_a_bad_weight(weights, match):
+    from sklearn.utils._param_validation import InvalidParameterError
+
+    from seq2seq_pose import WeightColumns
+
+    with pytest.raises(InvalidParameterError, match=match):
+        WeightColumns(weights=weights).fit(np.ones((2, 2)))
+
+
+def test_orientation_pipeline_weighs_the_beams_after_scaling(orientation, test):
+    from seq2seq_pose.pipelines import ORIENTATION_SCAN_WEIGHT
+
+    weigh = orientation.named_steps["weigh"]
+    names = orientation.named_steps["scale"].get_feature_names_out()
+    beams = np.array([".range_" in n for n in names])
+    assert beams.sum() > 100 and (~beams).sum() == 6
+    np.testing.assert_array_equal(weigh.weights_[beams], ORIENTATION_SCAN_WEIGHT)
+    np.testing.assert_array_equal(weigh.weights_[~beams], 1.0)
+    scaled = orientation[:-2].transform(test)
+    np.testing.assert_allclose(
+        orientation[:-1].transform(test).to_numpy(), scaled.to_numpy() * weigh.weights_
+    )
+    # Without the step (and at the Keras lr) it is the pipeline as in the thesis.
+    plain = make_orientation_pipeline(weigh="passthrough", model__estimator__lr=1e-3)
+    assert [n for n, s in plain.steps if s != "passthrough"] == [
+        "decimate",
+        "yaw",
+        "select",
+        "scale",
+        "model",
+    ]

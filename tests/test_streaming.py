@@ -106,6 +106,15 @@ def test_streaming_equals_offline_causal_predict(fitted, run, online):
     assert estimator.n_data_warnings_ > 0  # counted, not shown at every row
 
 
+def test_the_thesis_pipelines_stream_through_the_numpy_row_path(online):
+    # Every preprocessing step of both default pipelines (the orientation's
+    # beam weights too) compiles to numpy: none falls back to pandas per row.
+    estimator, _ = online
+    for branch in estimator._branches:
+        assert branch.path is not None, branch.name
+        assert branch.n_checked > 0
+
+
 def test_streaming_a_joint_pose_model(run, msgs):
     """One estimator for x, y and yaw (PoseModel(pose=...)) streams too."""
     pose = tiny_joint(model__causal=True)

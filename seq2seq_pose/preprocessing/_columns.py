@@ -1,12 +1,18 @@
-"""SelectColumns: pick the feature columns of a synchronized frame by pattern."""
+"""SelectColumns and WeightColumns: pick the feature columns of a synchronized
+frame by pattern, and weigh them."""
 
 from fnmatch import fnmatchcase
 
 import numpy as np
 import pandas as pd
-from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
+from sklearn.base import (
+    BaseEstimator,
+    OneToOneFeatureMixin,
+    TransformerMixin,
+    _fit_context,
+)
 from sklearn.utils._param_validation import InvalidParameterError, StrOptions
-from sklearn.utils.validation import check_is_fitted
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._validation import THESIS_FEATURES
 from ..exceptions import RecordingError
@@ -114,4 +120,100 @@ class SelectColumns(TransformerMixin, BaseEstimator):
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         tags.input_tags.allow_nan = True
+        return tags
+
+
+class WeightColumns(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
+    """Multiply the columns that match glob patterns by fixed weights.
+
+    In the orientation pipeline it follows the ``StandardScaler``: every
+    feature then has unit variance, so the ~190 laser beams together weigh
+    190 times the one odometry yaw. Weighting the beams down lets the
+    network read the yaw first and the beams for what they add (see the
+    method page's Reproduction section for the measurement).
+
+    Parameters
+    ----------
+    weights : dict of str to float or None, default=None
+        Column name or :mod:`fnmatch` pattern to its weight; the first
+        pattern that matches a column gives its weight, columns that no
+        pattern matches keep 1. A pattern may match no column (the
+        orientation pipeline's ``"*.range_*"`` on features without a laser);
+        ``weights_`` shows what each column got. None: all weights 1 (the
+        identity). Unnamed arrays have the column names
+        ``x0``, ``x1``, ...
+
+    Attributes
+    ----------
+    weights_ : ndarray of shape (n_features_in_,)
+        The weight of each column.
+    n_features_in_ : int
+        Number of columns seen in ``fit``.
+    feature_names_in_ : ndarray of str
+        Column names seen in ``fit``, when they were strings.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> X = pd.DataFrame({"scan.range_0": [2.0, -2.0], "odom.yaw": [1.0, -1.0]})
+    >>> w = WeightColumns(weights={"scan.range_*": 0.5}).set_output(transform="pandas")
+    >>> w.fit_transform(X)
+       scan.range_0  odom.yaw
+    0           1.0       1.0
+    1          -1.0      -1.0
+    """
+
+    _parameter_constraints = {"weights": [dict, None]}
+
+    def __init__(self, weights=None):
+        self.weights = weights
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y=None):
+        """Resolve the patterns against the columns of ``X``."""
+        X = validate_data(self, X, ensure_all_finite="allow-nan")
+        names = getattr(self, "feature_names_in_", None)
+        if names is None:
+            names = [f"x{i}" for i in range(X.shape[1])]
+        names = [str(n) for n in names]
+        weights = np.ones(len(names))
+        assigned = np.zeros(len(names), dtype=bool)
+        for pattern, weight in (self.weights or {}).items():
+            if not isinstance(pattern, str) or isinstance(weight, bool):
+                raise InvalidParameterError(
+                    "The 'weights' parameter of WeightColumns must map column "
+                    f"names or patterns (str) to numbers; got {pattern!r}: "
+                    f"{weight!r}"
+                )
+            try:
+                weight = float(weight)
+            except (TypeError, ValueError):
+                weight = np.nan
+            if not np.isfinite(weight):
+                raise InvalidParameterError(
+                    f"WeightColumns: the weight of {pattern!r} must be a finite "
+                    f"number, got {self.weights[pattern]!r}"
+                )
+            hits = np.array([fnmatchcase(n, pattern) for n in names], dtype=bool)
+            weights[hits & ~assigned] = weight
+            assigned |= hits
+        self.weights_ = weights
+        return self
+
+    def transform(self, X):
+        """``X`` with each column multiplied by its weight."""
+        check_is_fitted(self)
+        X = validate_data(
+            self,
+            X,
+            reset=False,
+            ensure_all_finite="allow-nan",
+            dtype=[np.float64, np.float32],
+        )
+        return X * self.weights_.astype(X.dtype)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.allow_nan = True
+        tags.transformer_tags.preserves_dtype = ["float64", "float32"]
         return tags
