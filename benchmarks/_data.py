@@ -193,3 +193,27 @@ def score(split: Split, stages: dict[str, np.ndarray]) -> list[dict]:
                 }
             )
     return rows
+
+
+# -- the validation studies (bench_fast_demo.py, bench_orientation.py) --------
+def simulated_run(duration: float, kind: str, seed: int):
+    """A simulated run synchronized as the demo does: its inputs and the
+    encoder-odometry target ``x, y, yaw`` (yaw in radians) as ``(n, 3)``."""
+    from seq2seq_pose import PoseModel
+    from seq2seq_pose.datasets import make_monarch_run
+
+    X, y = PoseModel(ground_truth="encoders").synchronize(
+        make_monarch_run(duration, kind, random_state=seed)
+    )
+    return X, y[["x", "y", "yaw"]].to_numpy()
+
+
+def add_validation_arguments(parser) -> None:
+    """The options every validation study shares: its seed, the validation
+    runs, the demo's test run (for a setting already chosen) and threads."""
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--val-seeds", type=int, nargs="+", default=[2, 3])
+    parser.add_argument(
+        "--test", action="store_true", help="also the demo's test run (seed + 1)"
+    )
+    parser.add_argument("--threads", type=int, default=None)

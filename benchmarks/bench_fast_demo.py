@@ -29,9 +29,9 @@ import warnings
 
 import _preamble  # noqa: F401  (first: before numpy and torch)
 import torch
+from _data import add_validation_arguments, simulated_run
 
-from seq2seq_pose import DataWarning, PoseModel
-from seq2seq_pose.datasets import make_monarch_run
+from seq2seq_pose import DataWarning
 from seq2seq_pose.experiment import FAST_DURATIONS, FAST_EPOCHS, pearson_r
 from seq2seq_pose.metrics import rmse
 from seq2seq_pose.pipelines import (
@@ -44,10 +44,8 @@ from seq2seq_pose.pipelines import (
 
 def frame(duration: float, kind: str, seed: int):
     """Synchronized inputs and the encoder-odometry target ``x, y``."""
-    X, y = PoseModel(ground_truth="encoders").synchronize(
-        make_monarch_run(duration, kind, random_state=seed)
-    )
-    return X, y[["x", "y"]].to_numpy()
+    X, y = simulated_run(duration, kind, seed)
+    return X, y[:, :2]
 
 
 def main(argv=None) -> None:
@@ -68,12 +66,7 @@ def main(argv=None) -> None:
         help="the encoder's reading order of the input vector",
     )
     parser.add_argument("--batch-size", type=int, default=64)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--val-seeds", type=int, nargs="+", default=[2, 3])
-    parser.add_argument(
-        "--test", action="store_true", help="also the demo's test run (seed + 1)"
-    )
-    parser.add_argument("--threads", type=int, default=None)
+    add_validation_arguments(parser)
     args = parser.parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)

@@ -29,10 +29,10 @@ import warnings
 import _preamble  # noqa: F401  (first: before numpy and torch)
 import numpy as np
 import torch
+from _data import add_validation_arguments, simulated_run
 from scipy.spatial import cKDTree
 
-from seq2seq_pose import DataWarning, PoseModel
-from seq2seq_pose.datasets import make_monarch_run
+from seq2seq_pose import DataWarning
 from seq2seq_pose.metrics import yaw_error
 from seq2seq_pose.pipelines import (
     ORIENTATION_LR,
@@ -48,13 +48,7 @@ FEATURES = {
 }
 
 
-def frame(duration: float, kind: str, seed: int):
-    """Synchronized inputs and the encoder-odometry target ``x, y, yaw``
-    (yaw in radians)."""
-    X, y = PoseModel(ground_truth="encoders").synchronize(
-        make_monarch_run(duration, kind, random_state=seed)
-    )
-    return X, y[["x", "y", "yaw"]].to_numpy()
+frame = simulated_run
 
 
 def covered(train: np.ndarray, run: np.ndarray, radius=0.25, degrees=15.0):
@@ -85,12 +79,7 @@ def main(argv=None) -> None:
         help="weight of every laser beam after the scaler (1: none)",
     )
     parser.add_argument("--features", choices=sorted(FEATURES), default="thesis")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--val-seeds", type=int, nargs="+", default=[2, 3])
-    parser.add_argument(
-        "--test", action="store_true", help="also the demo's test run (seed + 1)"
-    )
-    parser.add_argument("--threads", type=int, default=None)
+    add_validation_arguments(parser)
     args = parser.parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)

@@ -21,7 +21,6 @@ never by the length of the run.
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections import deque
 from collections.abc import Mapping
@@ -35,7 +34,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._angles import wrap_angle, yaw_from_network
 from ._relative import OdometryRelative
 from ._structure import row_context
-from ._validation import LASER_ATTRS
+from ._validation import LASER_ATTRS, finite_float
 from ._warnings import external_stacklevel
 from .exceptions import ConfigError, DataWarning, RecordingError
 from .filters._median_slope import MedianSlopeFilter
@@ -556,11 +555,8 @@ class StreamingPoseEstimator:
                 f"StreamingPoseEstimator.push: unknown topic {topic!r}; the model "
                 f"reads {list(self.topics_)}"
             )
-        try:
-            stamp = float(stamp)
-        except (TypeError, ValueError):
-            stamp = math.nan
-        if not math.isfinite(stamp):
+        stamp = finite_float(stamp)
+        if stamp is None:
             raise RecordingError(
                 f"StreamingPoseEstimator.push: topic {topic!r}: the stamp must be a "
                 "finite number of seconds"

@@ -38,6 +38,7 @@ simulator and the tests build frames through them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 
 import numpy as np
@@ -119,6 +120,22 @@ def require_columns(frame: pd.DataFrame, columns: Iterable[str], where: str) -> 
         raise RecordingError(
             f"{where}: missing column(s) {missing}; the frame has {present}{more}"
         )
+
+
+def finite_float(value) -> float | None:
+    """``value`` as a finite float, or None when it is not one (a string, None,
+    NaN, inf), so that the caller can name the value in its own error.
+
+    Examples
+    --------
+    >>> finite_float("2.5"), finite_float("inf"), finite_float(None)
+    (2.5, None, None)
+    """
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
 
 
 def real_values(values: pd.Series, what: str, unit: str = "") -> np.ndarray:

@@ -14,7 +14,7 @@ from sklearn.base import (
 from sklearn.utils._param_validation import InvalidParameterError, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .._validation import THESIS_FEATURES
+from .._validation import THESIS_FEATURES, finite_float
 from ..exceptions import RecordingError
 
 
@@ -185,17 +185,14 @@ class WeightColumns(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
                     f"names or patterns (str) to numbers; got {pattern!r}: "
                     f"{weight!r}"
                 )
-            try:
-                weight = float(weight)
-            except (TypeError, ValueError):
-                weight = np.nan
-            if not np.isfinite(weight):
+            number = finite_float(weight)
+            if number is None:
                 raise InvalidParameterError(
                     f"WeightColumns: the weight of {pattern!r} must be a finite "
-                    f"number, got {self.weights[pattern]!r}"
+                    f"number, got {weight!r}"
                 )
             hits = np.array([fnmatchcase(n, pattern) for n in names], dtype=bool)
-            weights[hits & ~assigned] = weight
+            weights[hits & ~assigned] = number
             assigned |= hits
         self.weights_ = weights
         return self
