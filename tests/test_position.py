@@ -13,7 +13,11 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils._param_validation import InvalidParameterError
 
 from seq2seq_pose import DataWarning, RecordingError, Seq2SeqPositionTranslator
-from seq2seq_pose.nn._modules import Seq2SeqNet, SequenceCrossEntropy
+from seq2seq_pose.nn._modules import (
+    FAST_ENCODE_ROWS,
+    Seq2SeqNet,
+    SequenceCrossEntropy,
+)
 from seq2seq_pose.preprocessing._tokenizer import N_SPECIAL, UNK_ID
 
 TINY = {"embedding_dim": 6, "hidden_size": 8, "max_epochs": 2, "random_state": 0}
@@ -163,6 +167,24 @@ def test_greedy_decoding_feeds_back_its_prediction():
     logits = net(tokens, torch.column_stack([torch.full((4,), 2), ids[:, 0]]))
     banned = logits.index_fill(2, torch.arange(4), float("-inf"))
     torch.testing.assert_close(banned.argmax(dim=2), ids)
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+def test_the_inference_encoder_gives_the_fused_lstms_final_state(dtype):
+    # greedy_decode's table-and-sigmoid encoder against nn.LSTM itself.
+    torch.manual_seed(0)
+    net = Seq2SeqNet(30, 12, embedding_dim=6, hidden_size=9).to(dtype).eval()
+    with torch.no_grad():
+        for p in net.encoder.parameters():
+            p.mul_(4.0)  # saturated gates and a large cell state too
+    tokens = torch.randint(0, 30, (FAST_ENCODE_ROWS + 3, 40))
+    fast = net._encode_final_state(tokens)
+    _, fused = net.encoder(net.encoder_input(tokens))
+    assert fused[1].abs().max() > 3.0
+    for got, want in zip(fast, fused):
+        torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-5)
+        if dtype == torch.float64:
+            torch.testing.assert_close(got, want)
 
 
 def assert_unrolled_matches_fused(net):

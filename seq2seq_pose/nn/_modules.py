@@ -521,35 +521,49 @@ class Seq2SeqNet(nn.Module):
         """The final ``(h, c)`` of the thesis encoder, for inference.
 
         What ``self.encoder(self.encoder_input(tokens))`` returns (in eval
-        mode), for less work: the input side of every step is looked up in
-        a table of ``embedding @ W_ih.T + b`` per word (see
-        :func:`embedded_input_gates`), which drops the product of every
-        embedded token with ``W_ih`` (two fifths of the fused kernel's
-        arithmetic with the thesis sizes), and each step writes into
-        preallocated buffers.
+        mode, equal within float32 rounding), for less work:
+
+        - the input side of every step is looked up in a table of
+          ``embedding @ W_ih.T + b`` per word (see
+          :func:`embedded_input_gates`), which drops the product of every
+          embedded token with ``W_ih`` (two fifths of the fused kernel's
+          arithmetic with the thesis sizes);
+        - both tanh are sigmoids, ``tanh(x) = 2 sigmoid(2x) - 1``: torch's
+          CPU sigmoid is ~3x faster than its tanh, and with the gates
+          reordered ``i, f, o, g`` and the ``g`` columns of the table and of
+          ``W_hh`` doubled (exact in floating point), one sigmoid call covers
+          all four gates. The cell is kept as ``2c`` (exact too), so
+          ``tanh(c)`` is one sigmoid of it;
+        - each step writes into preallocated buffers.
         """
         lstm = self.encoder
+        H = lstm.hidden_size
+        # PyTorch's gate order is i, f, g, o: move g last and double it.
+        order = torch.arange(4 * H, device=tokens.device).view(4, H)
+        order = order[[0, 1, 3, 2]].flatten()
+        scale = torch.ones(4 * H, device=tokens.device)
+        scale[3 * H :] = 2.0
         table = F.linear(
             self.source_embedding.weight, lstm.weight_ih_l0, _input_bias(lstm)
         )
-        batch, H = tokens.shape[0], lstm.hidden_size
-        w_hh_t = lstm.weight_hh_l0.t()
-        h = table.new_zeros(batch, H)
-        c = torch.zeros_like(h)
-        tanh_c = torch.empty_like(h)
-        gates = table.new_empty(batch, 4 * H)
+        table = (table[:, order] * scale).contiguous()
+        w_hh_t = (lstm.weight_hh_l0.t()[:, order] * scale).contiguous()
+        h = table.new_zeros(tokens.shape[0], H)
+        c2 = torch.zeros_like(h)  # 2c
+        half_tanh = torch.empty_like(h)  # (tanh(c) + 1) / 2
+        gates = table.new_empty(tokens.shape[0], 4 * H)
         acts = torch.empty_like(gates)
-        i, f, g, o = acts.split(H, dim=1)
-        columns = tokens.t().contiguous()
-        for step in columns:
+        i, f, o, g = acts.split(H, dim=1)
+        for step in tokens.t().contiguous():
             torch.index_select(table, 0, step, out=gates)
             gates.addmm_(h, w_hh_t)
             torch.sigmoid(gates, out=acts)
-            torch.tanh(gates[:, 2 * H : 3 * H], out=g)
-            c.mul_(f).addcmul_(i, g)
-            torch.tanh(c, out=tanh_c)
-            torch.mul(o, tanh_c, out=h)
-        return h.unsqueeze(0), c.unsqueeze(0)
+            g.mul_(4.0).sub_(2.0)  # 2 tanh(g)
+            c2.mul_(f).addcmul_(i, g)
+            torch.sigmoid(c2, out=half_tanh)
+            torch.mul(o, half_tanh, out=h)
+            h.mul_(2.0).sub_(o)  # o tanh(c)
+        return h.unsqueeze(0), c2.mul_(0.5).unsqueeze(0)
 
     @torch.no_grad()
     def greedy_decode(self, tokens, n_steps, start_id, banned=None):

@@ -200,7 +200,9 @@ default="adam"
         "front_end_stride": [Interval(Integral, 1, None, closed="left"), None],
         "embedding_init": [StrOptions({"random", "numeric"})],
     }
-    _predict_chunk = 256  # measured best on CPU (4300 rows/s vs 3800 at 1024)
+    # Measured on 2 cores (benchmarks/bench_estimators.py, thesis encoder):
+    # 3735 rows/s at 256 rows, 4946 at 1024, 5575 at 2048, 5647 at 4096.
+    _predict_chunk = 2048
 
     def __init__(
         self,
