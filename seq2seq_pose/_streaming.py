@@ -37,7 +37,7 @@ from ._structure import row_context
 from ._validation import LASER_ATTRS, finite_float
 from ._warnings import external_stacklevel
 from .exceptions import ConfigError, DataWarning, RecordingError
-from .filters._median_slope import MedianSlopeFilter
+from .filters._median_slope import MedianSlopeFilter, median_slope_filter
 
 
 def _split(estimator) -> tuple[Pipeline | None, object]:
@@ -238,6 +238,9 @@ class _Branch:
             estimator = estimator.estimator_
         self.pre, final = _split(estimator)
         self.filter = final if isinstance(final, MedianSlopeFilter) else None
+        # The filter's validated keywords per ndim of the ring: checked once,
+        # not for every row.
+        self.filter_params: dict[int, dict] = {}
         self.net = final.estimator_ if self.filter is not None else final
         # Feature rows the network reads (its row and the history before it),
         # and raw predictions the causal filter reads for the newest row.
@@ -295,7 +298,12 @@ class _Branch:
             out = self._predict(np.stack(self.features))
         if self.filter is not None:
             self.raw.append(out)
-            out = np.asarray(self.filter.filter(np.stack(self.raw)))[-1]
+            raw = np.stack(self.raw)
+            params = self.filter_params.get(raw.ndim)
+            if params is None:
+                params = self.filter._filter_params(raw.ndim)
+                self.filter_params[raw.ndim] = params
+            out = np.asarray(median_slope_filter(raw, **params))[-1]
         if self.relative is not None:
             out = self.relative.add_odometry(out, row)
         return out

@@ -148,6 +148,16 @@ def test_words_are_refused(data):
 
 
 # -- decoding ---
+def test_a_fitted_network_is_left_in_eval_mode(fitted, data):
+    # predict then needs no train(False) / train(True) walk per call
+    # (streaming predicts one row at a time).
+    X, _ = data
+    module = fitted.net_.module_
+    assert not any(m.training for m in module.modules())
+    fitted.predict(X[:3])
+    assert not any(m.training for m in module.modules())
+
+
 def test_decoding_is_batched_and_chunked_consistently(fitted, data, monkeypatch):
     X, _ = data
     expected = fitted.predict(X)

@@ -721,23 +721,30 @@ class MedianSlopeFilter(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
         -------
         ndarray of the shape of ``y``, or a dict of two.
         """
+        return median_slope_filter(
+            y,
+            groups=groups,
+            return_stages=return_stages,
+            **self._filter_params(np.ndim(y)),
+        )
+
+    def _filter_params(self, ndim: int) -> dict:
+        """The validated keywords of :func:`median_slope_filter` for arrays of
+        ``ndim`` dimensions (streaming validates them once, not per row)."""
         self._validate_params()
         self._check_windows()
-        if isinstance(self.angular, list | tuple) and np.ndim(y) == 1:
+        if isinstance(self.angular, list | tuple) and ndim == 1:
             angular = self.angular[0] if len(self.angular) == 1 else self.angular
         else:
             angular = self.angular
-        return median_slope_filter(
-            y,
-            median_window=self.median_window,
-            slope_window=self.slope_window,
-            max_slope=self.max_slope,
-            slope_mean=self.slope_mean,
-            angular=angular,
-            causal=self.causal,
-            groups=groups,
-            return_stages=return_stages,
-        )
+        return {
+            "median_window": self.median_window,
+            "slope_window": self.slope_window,
+            "max_slope": self.max_slope,
+            "slope_mean": self.slope_mean,
+            "angular": angular,
+            "causal": self.causal,
+        }
 
     # -- metadata routing and tags -------------------------------------------
     def get_metadata_routing(self):

@@ -522,6 +522,9 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
                     forget_fit(self)  # no half-trained estimator passes as fitted
                     raise
         self._check_trained(net)
+        # A fitted network predicts (skorch sets the mode again for any
+        # further training step): predict need not switch it per call.
+        net.module_.train(False)
         self.net_ = net
         self.history_ = net.history
 
@@ -612,8 +615,12 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
     ) -> np.ndarray:
         """Concatenate ``forward(rows)`` over chunks of row indices, in eval mode."""
         module = self.net_.module_
+        # train() walks every submodule: a cost that one-row (streaming)
+        # predictions notice, so only where some submodule is training.
         was_training = module.training
-        module.train(False)
+        switch = any(m.training for m in module.modules())
+        if switch:
+            module.train(False)
         try:
             with torch.inference_mode():
                 chunks = [
@@ -625,7 +632,8 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
                     for start in range(0, n_rows, self._predict_chunk)
                 ]
         finally:
-            module.train(was_training)
+            if switch:
+                module.train(was_training)
         out = np.concatenate(chunks)
         if out.dtype.kind == "f" and not np.isfinite(out).all():
             # Finite weights can still overflow float32 (e.g. after a huge lr).
