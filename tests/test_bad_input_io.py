@@ -152,34 +152,23 @@ CSV_HEADER = [
     "field.header.stamp",
     "field.header.frame_id",
 ]
+# geometry_msgs/Pose, as rostopic echo -p names its columns
+POSE_FIELDS = (
+    "position.x",
+    "position.y",
+    "orientation.x",
+    "orientation.y",
+    "orientation.z",
+    "orientation.w",
+)
 CSV_FIELDS = {
-    "odom": [
-        f"field.pose.pose.{f}"
-        for f in (
-            "position.x",
-            "position.y",
-            "orientation.x",
-            "orientation.y",
-            "orientation.z",
-            "orientation.w",
-        )
-    ]
+    "odom": [f"field.pose.pose.{f}" for f in POSE_FIELDS]
     + [
         "field.twist.twist.linear.x",
         "field.twist.twist.linear.y",
         "field.twist.twist.angular.z",
     ],
-    "pose": [
-        f"field.pose.{f}"
-        for f in (
-            "position.x",
-            "position.y",
-            "orientation.x",
-            "orientation.y",
-            "orientation.z",
-            "orientation.w",
-        )
-    ],
+    "pose": [f"field.pose.{f}" for f in POSE_FIELDS],
     "laser": [
         "field.angle_min",
         "field.angle_max",
