@@ -31,6 +31,7 @@ from ._validation import (
     column,
     first_non_numeric,
     is_range_field,
+    laser_geometry,
     real_values,
     split_column,
 )
@@ -62,10 +63,12 @@ class PoseModel(BaseEstimator):
         :func:`~seq2seq_pose.pipelines.make_pose_pipeline` (one network
         decoding x, y and yaw). When given, it replaces the two pipelines:
         ``orientation`` and ``position`` must then be None.
-    ground_truth : str, default="encoders"
+    ground_truth : str or None, default="encoders"
         Source of the training targets: ``"encoders"`` integrates the
         ``encoders`` topic with ``kinematics`` (the thesis); any other value
-        names a pose topic with ``x, y, yaw`` (yaw in radians).
+        names a pose topic with ``x, y, yaw`` (yaw in radians). None: no
+        targets, for a ``pose`` estimator that fits without them (the
+        untrained pose graph of ``make_model(recording, preset="best")``).
     kinematics : MecanumOdometry or None, default=None
         Used when ``ground_truth="encoders"``; None is MOnarCH's.
     inputs : list of str or None, default=None
@@ -114,7 +117,7 @@ class PoseModel(BaseEstimator):
         "orientation": [HasMethods(["fit", "predict"]), None],
         "position": [HasMethods(["fit", "predict"]), None],
         "pose": [HasMethods(["fit", "predict"]), None],
-        "ground_truth": [str],
+        "ground_truth": [str, None],
         "kinematics": [HasMethods(["transform"]), None],
         "inputs": [list, tuple, None],
     }
@@ -257,15 +260,38 @@ class PoseModel(BaseEstimator):
             )
         rec = check_recording(X)
         self.inputs_ = self._inputs(rec)
-        frame, targets = self.synchronize(rec)
+        if self.ground_truth in self.inputs_:
+            warn(
+                f"PoseModel: the ground truth {self.ground_truth!r} is also an "
+                "input: the model learns to copy its input (a training error of "
+                "zero says nothing)",
+                DataWarning,
+            )
+        self.lasers_ = _lasers_of(rec, self.inputs_)
+        if self.ground_truth is None:
+            # No ground truth: only a model that integrates motion from a
+            # start pose can fit (untrained, e.g. the pose graph).
+            if not _from_start(self.pose):
+                raise InvalidParameterError(
+                    "PoseModel: ground_truth=None needs a pose estimator that "
+                    "fits without targets (make_model(recording, preset='best'))"
+                )
+            frame, _ = self.synchronize(rec, with_targets=False)
+            targets = None
+        else:
+            frame, targets = self.synchronize(rec)
         self.sync_ = self._sync(self.inputs_).fit({t: rec[t] for t in self.inputs_})
-        xy = targets[["x", "y"]].to_numpy()
-        yaw_degrees = yaw_for_network(targets["yaw"].to_numpy())
-        if _from_start(self.pose):  # motion-based: radians, integrated in predict
+        if targets is None:
+            jobs = {"pose": (self.pose, None)}
+        elif _from_start(self.pose):  # motion-based: radians, integrated in predict
             jobs = {"pose": (self.pose, targets[list(GROUND_TRUTH_FIELDS)].to_numpy())}
         elif self.pose is not None:
+            xy = targets[["x", "y"]].to_numpy()
+            yaw_degrees = yaw_for_network(targets["yaw"].to_numpy())
             jobs = {"pose": (self.pose, np.column_stack([xy, yaw_degrees]))}
         else:
+            xy = targets[["x", "y"]].to_numpy()
+            yaw_degrees = yaw_for_network(targets["yaw"].to_numpy())
             jobs = {
                 "orientation": (
                     self.orientation or make_orientation_pipeline(),
@@ -379,10 +405,14 @@ class PoseModel(BaseEstimator):
             )
         rec = check_recording(X, require=self.inputs_)
         topics = {t: rec[t] for t in self.inputs_}
+        changed = _laser_changes(getattr(self, "lasers_", None), rec, self.inputs_)
         if _from_start(getattr(self, "pose_", None)):
             # Integrated motion carries its state (the pose, the matcher's
-            # map) from row to row: one pass, from the known start pose.
-            frame = self.sync_.transform(topics)
+            # map) from row to row: one pass, from the known start pose. A
+            # laser other than the training one is synchronized as it is:
+            # the tracker works in scan-point space and adapts to it.
+            sync = self._sync(self.inputs_).fit(topics) if changed else self.sync_
+            frame = sync.transform(topics)
             if start is None:
                 start = self.start_pose(rec, frame[STAMP].iloc[0])
             poses = self.pose_.predict(frame, start=start)
@@ -393,6 +423,12 @@ class PoseModel(BaseEstimator):
                     "y": poses[:, 1],
                     "yaw": wrap_angle(poses[:, 2]),
                 }
+            )
+        if changed:
+            raise RecordingError(
+                "PoseModel.predict: the recording's laser differs from the one "
+                f"the model was trained on ({'; '.join(changed)}); the networks "
+                "read the training laser's beams and cannot predict it"
             )
         if chunk_size is None:
             return self.predict_frame(self.sync_.transform(topics))
@@ -416,6 +452,8 @@ class PoseModel(BaseEstimator):
         two differ. None, with a :class:`DataWarning`, when the recording has
         no ground truth: the poses are then in the odometry's frame.
         """
+        if self.ground_truth is None:
+            return None  # fitted without one: the odometry's frame, as said
         try:
             truth = self.targets(recording)
         except RecordingError:
@@ -496,6 +534,37 @@ class PoseModel(BaseEstimator):
         tags = super().__sklearn_tags__()
         tags.non_deterministic = False
         return tags
+
+
+def _lasers_of(rec, topics) -> dict:
+    """Geometry, beam count and mount of every laser among ``topics``."""
+    lasers = {}
+    for topic in topics:
+        frame = rec[topic]
+        beams = sum(is_range_field(str(c)) for c in frame.columns)
+        if not beams:
+            continue
+        info = {k: v for k, v in laser_geometry(frame, topic).items()}
+        info["beams"] = beams
+        if frame.attrs.get("mount") is not None:
+            info["mount"] = [float(v) for v in frame.attrs["mount"]]
+        lasers[topic] = info
+    return lasers
+
+
+def _laser_changes(fitted, rec, topics) -> list[str]:
+    """How the lasers of ``rec`` differ from those seen in fit (field by field)."""
+    if not fitted:
+        return []  # a model file of a release that did not record them
+    now, changes = _lasers_of(rec, topics), []
+    for topic, was in fitted.items():
+        new = now.get(topic, {})
+        for key in sorted(set(was) | set(new)):
+            a, b = was.get(key), new.get(key)
+            if a is None or b is None or np.allclose(a, b, rtol=1e-9, atol=0):
+                continue
+            changes.append(f"laser {topic!r} {key} {a} -> {b}")
+    return changes
 
 
 def _from_start(estimator) -> bool:

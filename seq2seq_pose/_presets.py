@@ -22,7 +22,8 @@ from ._validation import (
     check_recording,
     is_laser_frame,
 )
-from .exceptions import ConfigError, RecordingError
+from ._warnings import warn
+from .exceptions import ConfigError, DataWarning, RecordingError
 from .preprocessing import SyncTopics
 
 __all__ = ["PRESETS", "make_model"]
@@ -75,6 +76,15 @@ def _ground_truth(rec: dict, ground_truth, preset: str) -> str:
     for name in order:
         if name in rec:
             return name
+    if preset == "best":
+        # No ground truth: the untrained localization, in the odometry's frame.
+        warn(
+            "make_model: the recording has no 'ground_truth' topic: the untrained "
+            "pose graph (odometry, scan matching and loop closures with default "
+            "noise, no map), with poses in the odometry's frame",
+            DataWarning,
+        )
+        return None
     raise RecordingError(
         f"make_model: the recording has no {' or '.join(map(repr, order))} topic "
         f"to train on (topics: {list(rec)}); pass ground_truth=TOPIC"
@@ -97,18 +107,21 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
           truth's extent.
         - ``"best"``: the recommended configuration, a
           :class:`~seq2seq_pose.localization.PoseTracker` on the laser with
-          most beams and the odometry, which chooses by time-series
-          cross-validation on the training span among raw odometry,
-          calibrated odometry, scan matching, learned corrections, and scan
-          matching registered to the map of the training span
-          (``model.selected_`` says which). Its poses are integrated
-          from the first ground-truth pose of the predicted recording. A
-          recording without a laser gets the odometry or its calibration.
+          most beams and the odometry: a pose graph fusing the odometry, scan
+          matching, registrations to the map of the training span and loop
+          closures, with noise learned on the training span, kept where the
+          time-series cross-validation finds it no worse than the raw
+          odometry at every time horizon (else the best single source;
+          ``model.selected_`` says which). Its poses are integrated from the
+          first ground-truth pose of the predicted recording. A recording
+          without a laser gets the odometry or its calibration.
     ground_truth : str or None, default=None
         Topic of the training targets (``x, y, yaw``), or ``"encoders"``; None
         is, for ``"thesis"``, ``encoders`` if the recording has them (the
         thesis's targets), else ``ground_truth``; for ``"best"``,
-        ``ground_truth``.
+        ``ground_truth`` if the recording has it, else none: the untrained
+        pose graph with default noise (said in a warning), whose poses are in
+        the odometry's frame.
     random_state : int or None, default=None
         Seed of the networks (``"thesis"``).
 
@@ -142,7 +155,7 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
             f"{list(rec)}"
         )
     truth = _ground_truth(rec, ground_truth, preset)
-    odom = _odometry(rec, exclude={truth, "encoders", *lasers})
+    odom = _odometry(rec, exclude={truth, "encoders", *lasers} - {None})
     if preset == "best":
         return _best(rec, lasers[0] if lasers else None, odom, truth)
     return _thesis(rec, lasers, odom, truth, random_state)
@@ -176,11 +189,11 @@ def _best(rec, laser, odom, truth) -> PoseModel:
     # narrow (0.1 m) registration from the odometry guess a small room seen
     # closely with good odometry.
     close = {"max_correspondence_distance": 0.1, "coarse": "when_poor"}
-    matchers = [matcher, clone(matcher).set_params(**close)]
+    matchers = [("wide", matcher), ("close", clone(matcher).set_params(**close))]
     return PoseModel(
         # The odometry interpolated to each scan stamp, as in the benchmark.
         sync=SyncTopics(reference=laser, method="linear"),
-        pose=PoseTracker(matcher=matchers, odometry=odom),
+        pose=PoseTracker(matchers=matchers, odometry=odom),
         ground_truth=truth,
         inputs=[laser, odom],
     )

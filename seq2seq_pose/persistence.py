@@ -82,10 +82,11 @@ TRUSTED_TYPES = (
     "seq2seq_pose.preprocessing._quaternion.QuatToYaw",
     "seq2seq_pose.preprocessing._sync.SyncTopics",
     "seq2seq_pose.preprocessing._tokenizer.CmTokenizer",
-    "seq2seq_pose.localization.PoseTracker",
-    "seq2seq_pose.localization._Method",
+    "seq2seq_pose.localization._tracker.PoseTracker",
+    "seq2seq_pose.localization._candidates._Method",
+    "seq2seq_pose.localization._fusion.GraphCandidate",
+    "seq2seq_pose.localization._front_end.ScanMatcher",
     "seq2seq_pose.motion.MotionFeatures",
-    "seq2seq_pose.scan_matching.ScanMatcher",
     "torch.nn.modules.loss.MSELoss",
     "torch.nn.modules.loss.L1Loss",
     "torch.nn.modules.loss.HuberLoss",
@@ -93,7 +94,7 @@ TRUSTED_TYPES = (
 )
 
 # Class paths that files of format version 1 may name, old -> new: the classes
-# moved into subpackages (preprocessing, odometry, nn, filters). A file naming
+# moved into subpackages (preprocessing, odometry, nn, filters, localization). A file naming
 # an old path is read as if it named the new one, so it loads and predicts as
 # before; listed one by one, like TRUSTED_TYPES.
 RENAMED_TYPES = {
@@ -127,6 +128,14 @@ RENAMED_TYPES = {
     "seq2seq_pose._sync.SyncTopics": "seq2seq_pose.preprocessing._sync.SyncTopics",
     "seq2seq_pose._tokenizer.CmTokenizer": (
         "seq2seq_pose.preprocessing._tokenizer.CmTokenizer"
+    ),
+    # The localization subpackage.
+    "seq2seq_pose.localization.PoseTracker": (
+        "seq2seq_pose.localization._tracker.PoseTracker"
+    ),
+    "seq2seq_pose.localization._Method": "seq2seq_pose.localization._candidates._Method",
+    "seq2seq_pose.scan_matching.ScanMatcher": (
+        "seq2seq_pose.localization._front_end.ScanMatcher"
     ),
 }
 

@@ -18,12 +18,8 @@ from seq2seq_pose import (
     make_model,
 )
 from seq2seq_pose.datasets import make_monarch_run, split_recording
-from seq2seq_pose.localization import (
-    CANDIDATES,
-    _fit_correction,
-    odometry_between,
-    relation_score,
-)
+from seq2seq_pose.localization import CANDIDATES, odometry_between, relation_score
+from seq2seq_pose.localization._candidates import _fit_correction
 from seq2seq_pose.scan_matching import odometry_poses
 
 TRUTH = ["ground_truth.x", "ground_truth.y", "ground_truth.yaw"]

@@ -1,0 +1,245 @@
+"""The ``"graph"`` candidate: every source of motion and pose fused in one pose graph.
+
+Odometry wins short time gaps, a map and loop closures win long ones: rather
+than choosing one, the graph takes each where it is good, weighted by noise
+models learned on the training span (:mod:`._noise`):
+
+- a between-factor per row from the odometry increment,
+- a between-factor per row from the scan matcher's increment, where the
+  front end trusts its registration,
+- a unary factor per row from the registration of the scan to the map of
+  the training span (its scans at their target poses), where trusted,
+- a between-factor per verified loop closure inside the run
+  (:class:`~._loops.LoopCloser`).
+
+:class:`FusionRun` adds one row at a time (iSAM2), so the stream and the
+offline prediction run the same updates: online each row gets the estimate
+of its time, offline the whole run is returned as the graph has it at the
+end (smoothed). Without ground truth the same graph runs with default noise
+and no map.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import geometry
+from ._graph import PoseGraph
+from ._loops import LOOP_DEFAULTS, LoopCloser
+from ._noise import DEFAULT_NOISE, fit_noise_models, step_sigmas
+from ._registration import ScanToMap, map_points
+
+__all__ = ["FusionRun", "GraphCandidate"]
+
+# Refresh the cached keyframe estimates this often (in keyframes) between
+# loop closures: they move little without one.
+_REFRESH = 50
+
+
+class FusionRun:
+    """One run through the pose graph: one row in, its pose out.
+
+    Parameters
+    ----------
+    noise : dict
+        ``odometry`` and ``matcher`` step models ``(2, 3)``, ``map`` and
+        ``loop`` sigmas ``(2,)`` (m, rad).
+    start : array-like of shape (3,)
+        Pose of the first row.
+    points_of : callable
+        Scan ranges -> points in the laser frame.
+    localizer : ScanToMap or None
+        Registration to the training span's map (None: no map).
+    loops : LoopCloser or None
+        Loop closure inside the run (None: none).
+    robust : float, default=3.0
+        Cauchy scale (in sigmas) of the motion factors (odometry, matcher);
+        the map and loop factors have scale 1: a registration that went wrong
+        is a gross error, a motion a few sigmas off is not.
+    """
+
+    def __init__(
+        self, noise, start, points_of, localizer=None, loops=None, robust=3.0
+    ):
+        self.noise, self.points_of = noise, points_of
+        self.localizer, self.loops = localizer, loops
+        self.robust = robust
+        self.graph = PoseGraph(start, robust=1.0)
+        self.pose = self.graph.update()
+        self.keys = np.zeros((0, 3))  # cached estimates of the keyframes
+        self.fresh = 0
+        self.map_hits: list[tuple[int, np.ndarray]] = []
+        self.loop_hits: list[tuple[int, int, np.ndarray]] = []
+
+    def _estimates(self, nodes):
+        if len(self.keys) != len(nodes) or self.fresh >= _REFRESH:
+            self.keys, self.fresh = self.graph.poses(nodes), 0
+        return self.keys
+
+    def _gate(self) -> np.ndarray:
+        """Covariance of a loop's correction of the newest estimate: the
+        graph's uncertainty of the last pose, the step since and the loop's
+        own noise."""
+        s = self.noise["loop"]
+        cov = self.graph.covariance(self.graph.n - 2)  # the last optimized node
+        return cov + np.diag([s[0] ** 2, s[0] ** 2, s[1] ** 2])
+
+    def first_scan(self, ranges) -> None:
+        """The scan of the first row: a keyframe that later ones may close on."""
+        if self.loops is not None and ranges is not None:
+            self.loops.step(0, self.points_of(ranges), self.pose, self._estimates)
+            self.keys = self.graph.poses(self.loops.nodes)
+
+    def update(self, ranges, u_odom, u_match=None, anchor=None) -> np.ndarray:
+        """The pose of the next row.
+
+        Parameters
+        ----------
+        ranges : ndarray of shape (n_beams,) or None
+            The row's scan (None: no scan).
+        u_odom : array-like of shape (3,)
+            Odometry increment since the previous row.
+        u_match : array-like of shape (3,) or None
+            The front end's increment, where it trusts its registration.
+        anchor : (int, array-like of shape (3,)) or None
+            Where the front end trusts it: the row of its keyframe (of this
+            run) and the motion from it.
+        """
+        graph, noise = self.graph, self.noise
+        u_odom = np.asarray(u_odom, np.float64)
+        # Registered from the front end's own motion where it has one.
+        step = u_odom if u_match is None else np.asarray(u_match, np.float64)
+        guess = geometry.compose(self.pose, step)
+        points = None if ranges is None else self.points_of(ranges)
+        z, registered = None, False
+        if self.localizer is not None and points is not None:
+            z, _, registered = self.localizer.register(points, guess)
+        k = graph.add_node(guess)
+        kw = {"robust": self.robust}
+        graph.between(k - 1, k, u_odom, step_sigmas(noise["odometry"], u_odom)[0], **kw)
+        if anchor is not None and 0 <= anchor[0] < k:
+            row, motion = anchor
+            sigmas = step_sigmas(noise["matcher"], motion)[0]
+            graph.between(row, k, motion, sigmas, **kw)
+        if registered:
+            s = noise["map"]
+            graph.prior(k, z, (s[0], s[0], s[1]))
+            self.map_hits.append((k, z))
+        loops = []
+        if self.loops is not None and points is not None:
+            loops = self.loops.step(k, points, guess, self._estimates, self._gate)
+            for i, z in loops:
+                s = noise["loop"]
+                graph.between(i, k, z, (s[0], s[0], s[1]))
+                self.loop_hits.append((i, k, z))
+        self.pose = graph.update(iterations=3 if loops else 1)
+        if self.loops is not None and self.loops.nodes and self.loops.nodes[-1] == k:
+            if loops:  # a loop moves the old keyframes: read them again
+                self.keys = graph.poses(self.loops.nodes)
+                self.fresh = 0
+            else:
+                self.keys = np.vstack([self.keys, self.pose[None]])
+                self.fresh += 1
+        return self.pose
+
+    def trajectory(self) -> np.ndarray:
+        """Every row's pose as the graph has it now (smoothed)."""
+        return self.graph.trajectory()
+
+
+class GraphCandidate:
+    """The ``"graph"`` candidate of :class:`~.PoseTracker` (see the module).
+
+    ``fit(data, truth, rows)`` learns the noise of the odometry and of the
+    matcher on ``rows`` and builds the map of their scans; ``poses(data,
+    rows, start)`` runs the graph over ``rows``. ``truth=None``: default
+    noise, no map. The sigmas of the map and loop factors are learned by the
+    tracker from out-of-fold registrations (``learned``).
+    """
+
+    name = "graph"  # or "graph without map": set by use_map
+
+    def __init__(
+        self,
+        use_map=True,
+        use_loops=True,
+        loops=None,
+        robust=3.0,
+        learned=None,
+        map_distance=0.2,
+    ):
+        self.use_map, self.use_loops = use_map, use_loops
+        self.map_distance = map_distance
+        self.loop_settings = {**LOOP_DEFAULTS, **(loops or {})}
+        self.robust = robust
+        self.noise = {k: np.array(v, np.float64) for k, v in DEFAULT_NOISE.items()}
+        for key, value in (learned or {}).items():
+            self.noise[key] = np.asarray(value, np.float64)
+        self.points = None
+        self.name = "graph" if use_map else "graph without map"
+
+    def fit(self, data, truth, rows, stamps=None):
+        if truth is None:
+            return self
+        # Keyframe rows relative to the fitting rows (all before ``rows[-1]``).
+        anchors = data["anchor"][rows] - rows[0]
+        anchors[(data["anchor"][rows] < rows[0]) | (data["anchor"][rows] < 0)] = -1
+        self.noise.update(
+            fit_noise_models(
+                data["odom"][rows], truth[rows], anchors, data["anchor_motion"][rows]
+            )
+        )
+        if self.use_map:
+            matcher = data["matcher"]
+            self.points = map_points(
+                data["ranges"][rows], truth[rows], matcher._params(), matcher.geometry_
+            )
+        return self
+
+    def run(self, matcher, n_beams, start) -> FusionRun:
+        """A fresh run of the graph for a fitted matcher's laser."""
+        params, geometry_ = matcher._params(), matcher.geometry_
+        localizer = None
+        if self.use_map and self.points is not None and len(self.points):
+            localizer = ScanToMap(
+                {**params, "max_correspondence_distance": self.map_distance},
+                geometry_,
+                n_beams,
+                self.points,
+            )
+        loops = (
+            LoopCloser(params, geometry_, n_beams, self.loop_settings)
+            if self.use_loops
+            else None
+        )
+        points_of = ScanToMap(params, geometry_, n_beams, np.zeros((0, 2))).points
+        return FusionRun(self.noise, start, points_of, localizer, loops, self.robust)
+
+    def run_rows(self, data, rows, start):
+        """Run the graph over ``rows``: the run, and each row's online pose."""
+        ranges = data["ranges"][rows]
+        odom, match, ok = data["odom"][rows], data["match"][rows], data["ok"][rows]
+        anchors, motions = data["anchor"][rows] - rows[0], data["anchor_motion"][rows]
+        run = self.run(data["matcher"], ranges.shape[1], np.asarray(start, np.float64))
+        run.first_scan(ranges[0])
+        online = np.empty((len(rows), 3))
+        online[0] = run.pose
+        for k in range(1, len(rows)):
+            trusted = bool(ok[k])
+            anchor = (int(anchors[k]), motions[k]) if trusted else None
+            u = match[k] if trusted else None
+            online[k] = run.update(ranges[k], odom[k], u, anchor)
+        return run, online
+
+    def poses(self, data, rows, start, smooth=True):
+        """Poses of ``rows`` from ``start``: smoothed, or each at its time."""
+        run, online = self.run_rows(data, rows, start)
+        return run.trajectory() if smooth else online
+
+    def summary(self):
+        out = {
+            "noise": {k: np.round(v, 8).tolist() for k, v in self.noise.items()},
+        }
+        if self.points is not None:
+            out["map_points"] = len(self.points)
+        return out

@@ -1,0 +1,601 @@
+"""PoseTracker: poses by fused motion, the recommended estimator of the toolkit.
+
+An absolute pose is not a function of the current scan outside the places
+seen in training, so a model that learns it cannot transfer to a new path;
+the motion between consecutive scans is. :class:`PoseTracker` estimates the
+poses of a run from a known start, from several sources: the odometry, scan
+matching against a local map, registrations to the map of the training span
+and loop closures inside the run, fused in a pose graph whose noise models
+are learned on the training span (the ``"graph"`` candidate, :mod:`._fusion`).
+Simpler candidates (:mod:`._candidates`) are scored beside it by time-series
+cross-validation, per time horizon, and a candidate is kept only where it is
+no worse than the raw odometry at every horizon: where the odometry is the
+best source, it stays. ``docs/localization.md`` explains the choices.
+"""
+
+from __future__ import annotations
+
+import time
+from numbers import Integral, Real
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, RegressorMixin, _fit_context, clone
+from sklearn.utils._param_validation import HasMethods, Interval
+from sklearn.utils.metaestimators import _BaseComposition
+from sklearn.utils.validation import check_is_fitted
+
+from .. import geometry
+from .._compat import NewParametersLoadAsDefaults
+from .._validation import STAMP
+from .._warnings import warn
+from ..exceptions import ConfigError, DataWarning, RecordingError
+from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
+from ._front_end import ScanMatcher, _beams, odometry_poses
+from ._fusion import GraphCandidate
+from ._noise import fit_pose_noise
+from ._scores import relation_score
+
+__all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
+
+CANDIDATES = (*SINGLE_SOURCES, "graph", "graph without map")
+_GRAPHS = {"graph": True, "graph without map": False}  # name -> uses the map
+# A candidate within this of the odometry at a horizon does it no harm: the
+# folds' own noise (m, degrees), beside the relative harm_tolerance.
+_HARM_FLOOR = (0.001, 0.01)
+
+
+def odometry_between(odometry: pd.DataFrame, t0: float, t1: float) -> np.ndarray:
+    """Body-frame motion ``(dx, dy, dyaw)`` of an odometry topic from ``t0`` to ``t1``.
+
+    The topic (``stamp, x, y`` and ``yaw`` or a quaternion) is interpolated
+    linearly, yaw unwrapped, and held at its ends.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> odom = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0], "y": 0.0,
+    ...                      "yaw": [0.0, 0.0]})
+    >>> odometry_between(odom, 0.0, 0.5).tolist()
+    [0.5, 0.0, 0.0]
+    """
+    from ..io._ground_truth import pose_frame_of
+
+    poses = pose_frame_of(odometry, "odometry")
+    stamps = poses[STAMP].to_numpy(np.float64)
+    values = poses[["x", "y", "yaw"]].to_numpy(np.float64, copy=True)
+    values[:, 2] = np.unwrap(values[:, 2])
+    at = np.column_stack([np.interp([t0, t1], stamps, v) for v in values.T])
+    return geometry.relative(at[0], at[1])
+
+
+
+class PoseTracker(
+    NewParametersLoadAsDefaults, _BaseComposition, RegressorMixin, BaseEstimator
+):
+    """Poses of a run from a known start: every motion source fused, or the best one.
+
+    Parameters
+    ----------
+    matchers : list of (str, ScanMatcher) or None, default=None
+        Named scan matchers (the front end); every matching candidate is
+        scored with each (``"graph (wide)"``, ...), so the matcher's settings
+        are chosen on the training span too. Their parameters are this
+        estimator's (``get_params``: ``wide__max_range``, ...). None is
+        ``matcher``'s.
+    matcher : ScanMatcher, list of ScanMatcher or None, default=None
+        The matchers unnamed (labels ``"(matcher 0)"``, ...): the form of
+        earlier releases. None with ``matchers=None`` is one ``ScanMatcher()``.
+    candidates : sequence of str or None, default=None
+        Among :data:`CANDIDATES` (and ``"network"``); None is all of them.
+    odometry : str, default="odom"
+        Odometry topic of the synchronized frame.
+    n_splits : int, default=3
+        Time-series folds: the training rows are cut into ``n_splits + 1``
+        consecutive blocks; fold ``i`` fits on blocks ``0..i-1`` and scores
+        block ``i``.
+    horizons : sequence of float, default=(0.5, 1.0, 10.0, 100.0)
+        Relation horizons (s) of the score, see :func:`relation_score`.
+    rotation_weight : float, default=1.0
+        Metres per radian in the score.
+    harm_tolerance : float, default=0.05
+        A candidate is kept only where its validation error at every horizon,
+        in translation and in rotation, is at most ``1 + harm_tolerance``
+        times the raw odometry's (plus 1 mm or 0.01°); else the best
+        candidate that is, down to the odometry itself.
+    window : int, default=25
+        Rows per block in the fit of the linear corrections.
+    alpha : float, default=1e-3
+        Ridge penalty of the corrections (on standardized features).
+    network : estimator or None, default=None
+        A regressor from the synchronized frame to the correction of the
+        odometry increment (:func:`~seq2seq_pose.motion.motion_targets`);
+        when given, the ``"network"`` candidate joins the others.
+    map_distance : float, default=0.2
+        Correspondence distance (m) of the registration of each scan to the
+        map of the training span (also its inlier distance).
+    loops : dict or None, default=None
+        Overrides of :data:`~seq2seq_pose.localization.LOOP_DEFAULTS` for the
+        loop closures of the graph.
+    robust : float, default=3.0
+        Scale (in sigmas) of the Cauchy loss of the graph's motion factors
+        (odometry, matcher); its map and loop factors have scale 1.
+
+    Attributes
+    ----------
+    selected_ : str
+        The candidate kept, with its matcher's name.
+    cv_results_ : dict
+        Per candidate: ``score`` (mean), ``fold_scores``, ``trans_m`` and
+        ``rot_deg`` per horizon (mean over the folds), ``harmless``
+        (no worse than the odometry at every horizon) and ``folds``.
+    fit_summary_ : dict
+        ``selected``, ``fused`` (the sources of the kept candidate), whether
+        it was ``trained``, the ``loops`` and map registrations found in the
+        validation folds, and per horizon the kept candidate's and the
+        odometry's validation errors.
+    correction_ : dict or None
+        What the kept candidate fitted (noise models, map size, gains).
+    map_points_ : ndarray of shape (m, 2) or None
+        The map of the training span, when the kept candidate uses one.
+    matcher_ : ScanMatcher or None
+        Fitted, when the kept candidate uses scan matching.
+    fit_seconds_ : dict
+        Wall time of the matching pass and of the selection.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from seq2seq_pose import SyncTopics
+    >>> from seq2seq_pose.datasets import make_monarch_run
+    >>> run = make_monarch_run(duration=30.0, random_state=0)
+    >>> X = SyncTopics(reference="scan2", method="linear").fit_transform(
+    ...     {t: run[t] for t in ("scan2", "odom", "ground_truth")})
+    >>> y = X[["ground_truth.x", "ground_truth.y", "ground_truth.yaw"]].to_numpy()
+    >>> tracker = PoseTracker(candidates=["odometry", "calibrated odometry"],
+    ...                       horizons=(1.0, 5.0)).fit(X, y)
+    >>> tracker.selected_ in ("odometry", "calibrated odometry")
+    True
+    >>> tracker.predict(X, start=y[0]).shape == (len(X), 3)
+    True
+    """
+
+    _parameter_constraints = {
+        "matchers": [list, None],
+        "matcher": [HasMethods(["fit", "transform"]), list, tuple, None],
+        "candidates": [list, tuple, None],
+        "odometry": [str],
+        "n_splits": [Interval(Integral, 1, None, closed="left")],
+        "horizons": [list, tuple],
+        "rotation_weight": [Interval(Real, 0, None, closed="left")],
+        "harm_tolerance": [Interval(Real, 0, None, closed="left")],
+        "window": [Interval(Integral, 2, None, closed="left")],
+        "alpha": [Interval(Real, 0, None, closed="left")],
+        "network": [HasMethods(["fit", "predict"]), None],
+        "map_distance": [Interval(Real, 0, None, closed="neither")],
+        "loops": [dict, None],
+        "robust": [Interval(Real, 0, None, closed="neither")],
+    }
+
+    # PoseModel gives the start pose of the predicted span to predict().
+    predicts_from_start = True
+
+    def __init__(
+        self,
+        *,
+        matchers=None,
+        matcher=None,
+        candidates=None,
+        odometry="odom",
+        n_splits=3,
+        horizons=(0.5, 1.0, 10.0, 100.0),
+        rotation_weight=1.0,
+        harm_tolerance=0.05,
+        window=25,
+        alpha=1e-3,
+        network=None,
+        map_distance=0.2,
+        loops=None,
+        robust=3.0,
+    ):
+        self.matchers = matchers
+        self.matcher = matcher
+        self.candidates = candidates
+        self.odometry = odometry
+        self.n_splits = n_splits
+        self.horizons = horizons
+        self.rotation_weight = rotation_weight
+        self.harm_tolerance = harm_tolerance
+        self.window = window
+        self.alpha = alpha
+        self.network = network
+        self.map_distance = map_distance
+        self.loops = loops
+        self.robust = robust
+
+    # Named matchers are parameters too (as a Pipeline's steps).
+    def get_params(self, deep=True):
+        return self._get_params("matchers", deep=deep)
+
+    def set_params(self, **params):
+        self._set_params("matchers", **params)
+        return self
+
+    def _candidates(self) -> list[str]:
+        known = [*CANDIDATES, "network"]
+        if self.candidates is None:
+            names = [*CANDIDATES, *(["network"] if self.network is not None else [])]
+        else:
+            names = list(self.candidates)
+        unknown = [c for c in names if c not in known]
+        if unknown or not names:
+            raise ConfigError(
+                f"PoseTracker: candidates must be a non-empty subset of "
+                f"{known}; got {self.candidates!r}"
+            )
+        if "network" in names and self.network is None:
+            raise ConfigError(
+                "PoseTracker: the 'network' candidate needs network=... (e.g. "
+                "pipelines.make_motion_pipeline())"
+            )
+        return names
+
+    def _named_matchers(self) -> list[tuple[str, object]]:
+        """``(label, matcher)`` pairs: the names given, or ``matcher j``."""
+        if self.matchers is not None:
+            if self.matcher is not None:
+                raise ConfigError(
+                    "PoseTracker: give matchers=[(name, ScanMatcher), ...] or "
+                    "matcher=..., not both"
+                )
+            pairs = list(self.matchers)
+            if not pairs or not all(
+                isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str)
+                for p in pairs
+            ):
+                raise ConfigError(
+                    "PoseTracker: matchers must be a non-empty list of (name, "
+                    f"ScanMatcher) pairs; got {self.matchers!r}"
+                )
+            self._validate_names([name for name, _ in pairs])
+            return pairs
+        if self.matcher is None:
+            return [("matcher 0", ScanMatcher())]
+        if isinstance(self.matcher, (list, tuple)):
+            if not self.matcher:
+                raise ConfigError("PoseTracker: matcher=[] names no scan matcher")
+            return [(f"matcher {j}", m) for j, m in enumerate(self.matcher)]
+        return [("matcher 0", self.matcher)]
+
+    def _method(self, name: str, learned=None):
+        if name in _GRAPHS:
+            return GraphCandidate(
+                use_map=_GRAPHS[name],
+                loops=self.loops,
+                robust=self.robust,
+                learned=learned,
+                map_distance=self.map_distance,
+            )
+        return _Method(
+            name, self.window, self.alpha, self.horizons, self.network, self.map_distance
+        )
+
+    def _data(self, X, matcher=None) -> dict:
+        data = {"odom": geometry.increments(odometry_poses(X, self.odometry)), "X": X}
+        if matcher is not None:
+            _, registered = matcher.register(X)
+            data.update(registered)
+            data["ok"] = registered["ok"].astype(np.float64)
+            data["ranges"] = X[_beams(X.columns, matcher.scan_)].to_numpy(np.float64)
+            data["matcher"] = matcher
+        return data
+
+    @staticmethod
+    def _stamps(X) -> np.ndarray:
+        if STAMP in X.columns:
+            return X[STAMP].to_numpy(np.float64)
+        return np.arange(len(X), dtype=np.float64)
+
+    def _keep(self, X, label, name, data, truth, stamps=None, learned=None):
+        """Refit the candidate kept on all rows; set the fitted attributes."""
+        self.selected_ = label
+        self.method_ = self._method(name, learned)
+        self.method_.fit(data, truth, np.arange(len(X)), stamps)
+        self.correction_ = self.method_.summary()
+        self.matcher_ = data.get("matcher") if name in NEEDS_MATCHING else None
+        self.n_features_in_ = X.shape[1]
+        self.feature_names_in_ = np.asarray(X.columns, dtype=object)
+        return self
+
+    def _check_X(self, X) -> None:
+        if not isinstance(X, pd.DataFrame):
+            raise RecordingError(
+                "PoseTracker needs a synchronized pandas.DataFrame, got "
+                f"{type(X).__name__}"
+            )
+
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit(self, X, y=None):
+        """Score every candidate on time-series folds, keep the best harmless one.
+
+        Parameters
+        ----------
+        X : pandas.DataFrame
+            Synchronized frame (laser and odometry topics), rows in time order.
+        y : array-like of shape (n, 3) or None
+            Target poses ``x, y, yaw`` (radians) on the rows of ``X``. None
+            (no ground truth): the graph of the first matcher with default
+            noise and no map, nothing selected.
+
+        Returns
+        -------
+        self : PoseTracker
+        """
+        self._check_X(X)
+        names = self._candidates()
+        self.fit_seconds_, self.cv_results_ = {}, {}
+        if y is None:
+            return self._fit_untrained(X, names)
+        truth = np.asarray(y, np.float64)
+        if truth.shape != (len(X), 3) or not np.isfinite(truth).all():
+            raise RecordingError(
+                f"PoseTracker: y must be {len(X)} finite rows of x, y, yaw "
+                f"(radians); got shape {truth.shape}"
+            )
+        blocks = self._blocks(len(X), names)
+        if blocks is None:
+            self._keep(X, "odometry", "odometry", self._data(X), truth)
+            return self._summarize(X, trained=True)
+        start = time.perf_counter()
+        pairs = [(None, None)]
+        if NEEDS_MATCHING & set(names):
+            pairs = [
+                (label, clone(m).set_params(odometry=self.odometry).fit(X))
+                for label, m in self._named_matchers()
+            ]
+        data = [self._data(X, m) for _, m in pairs]
+        self.fit_seconds_["matching"] = time.perf_counter() - start
+        start = time.perf_counter()
+        stamps = self._stamps(X)
+        options, residuals = {}, [{"map": [], "loop": []} for _ in pairs]
+        for name in dict.fromkeys(["odometry", *names]):  # the reference first
+            uses = range(len(pairs)) if name in NEEDS_MATCHING else [0]
+            for j in uses:
+                label = name if name not in NEEDS_MATCHING else f"{name} ({pairs[j][0]})"
+                if len(pairs) == 1 and name in NEEDS_MATCHING and self.matchers is None:
+                    label = name  # one unnamed matcher: the label of old releases
+                options[label] = (name, j)
+                folds = [
+                    self._validate_fold(
+                        name, data[j], truth, stamps, blocks, i, residuals[j]
+                    )
+                    for i in range(1, len(blocks))
+                ]
+                self.cv_results_[label] = _fold_summary(folds)
+        if "odometry" not in names:
+            options.pop("odometry")
+        label = self._select(options)
+        name, j = options[label]
+        learned = _learned_noise(residuals[j])
+        self._keep(X, label, name, data[j], truth, stamps, learned)
+        self.fit_seconds_["selection"] = time.perf_counter() - start
+        return self._summarize(X, trained=True, residuals=residuals[j])
+
+    def _blocks(self, n, names):
+        """The time-series blocks, or None when too few rows to validate on."""
+        # As many folds as the rows allow, up to n_splits: a short recording
+        # still gets a validated choice rather than an error.
+        n_splits = min(self.n_splits, n // (2 * self.window) - 1)
+        if n_splits < 1:
+            if "odometry" not in names:
+                raise RecordingError(
+                    f"PoseTracker: {n} rows are too few to validate on: one "
+                    f"fold needs {4 * self.window} rows (window={self.window})"
+                )
+            # Nothing can be validated: the odometry, which needs no fit, is
+            # the one choice that does no harm.
+            warn(
+                f"PoseTracker: {n} rows are too few to validate on (one fold "
+                f"needs {4 * self.window}); keeping the odometry",
+                DataWarning,
+            )
+            return None
+        if n_splits < self.n_splits:
+            warn(
+                f"PoseTracker: {n} rows allow {n_splits} time-series fold(s) of "
+                f"at least {2 * self.window} rows, not n_splits={self.n_splits}",
+                DataWarning,
+            )
+        return np.array_split(np.arange(n), n_splits + 1)
+
+    def _validate_fold(self, name, data, truth, stamps, blocks, i, residuals):
+        """Fit on blocks ``0..i-1``, score block ``i``; keep the graph's
+        registrations (out of fold) for its noise models."""
+        train, val = np.concatenate(blocks[:i]), blocks[i]
+        method = self._method(name)
+        method.fit(data, truth, train, stamps)
+        if isinstance(method, GraphCandidate):
+            run, _ = method.run_rows(data, val, truth[val[0]])
+            poses = run.trajectory()
+            for k, z in run.map_hits:
+                residuals["map"].append((z, truth[val[k]]))
+            for a, k, z in run.loop_hits:
+                residuals["loop"].append(
+                    (z, geometry.relative(truth[val[a]], truth[val[k]]))
+                )
+        else:
+            poses = method.poses(data, val, truth[val[0]])
+        return relation_score(
+            stamps[val], truth[val], poses, self.horizons, self.rotation_weight
+        )
+
+    def _select(self, options) -> str:
+        """The best-scoring candidate no worse than the odometry at any horizon."""
+        reference = self.cv_results_["odometry"]
+        tol, (floor_m, floor_deg) = self.harm_tolerance, _HARM_FLOOR
+        for label in self.cv_results_:
+            r = self.cv_results_[label]
+            r["harmless"] = all(
+                r["trans_m"].get(h, np.inf) <= (1 + tol) * reference["trans_m"][h] + floor_m
+                and r["rot_deg"].get(h, np.inf)
+                <= (1 + tol) * reference["rot_deg"][h] + floor_deg
+                for h in reference["trans_m"]
+            )
+        harmless = [c for c in options if self.cv_results_[c]["harmless"]]
+        if not harmless:  # only when the odometry itself is not a candidate
+            warn(
+                "PoseTracker: no candidate is as good as the raw odometry at every "
+                "horizon of the validation folds; keeping the best score",
+                DataWarning,
+            )
+            harmless = list(options)
+        # Ties go to the earlier (simpler) candidate: odometry first.
+        return min(harmless, key=lambda c: self.cv_results_[c]["score"])
+
+    def _fit_untrained(self, X, names):
+        """No ground truth: the graph with default noise, or the odometry."""
+        pairs = self._named_matchers()
+        label, matcher = pairs[0]
+        if "graph without map" in names or "graph" in names:
+            try:
+                fitted = clone(matcher).set_params(odometry=self.odometry).fit(X)
+            except RecordingError:
+                fitted = None  # no laser: the odometry
+            if fitted is not None:
+                self._keep(
+                    X,
+                    f"graph without map ({label})",
+                    "graph without map",
+                    self._data(X, fitted),
+                    None,
+                )
+                return self._summarize(X, trained=False)
+        self._keep(X, "odometry", "odometry", self._data(X), None)
+        return self._summarize(X, trained=False)
+
+    def _summarize(self, X, trained, residuals=None):
+        """``fit_summary_``: what was kept, what it fuses, how it validated."""
+        name = self.method_.name
+        sources = {
+            "odometry": ["odometry"],
+            "calibrated odometry": ["odometry (calibrated)"],
+            "graph": ["odometry", "scan matching", "map", "loop closures"],
+            "graph without map": ["odometry", "scan matching", "loop closures"],
+        }.get(name, [name])
+        summary = {"selected": self.selected_, "fused": sources, "trained": trained}
+        if residuals is not None:
+            summary["validation_loops"] = len(residuals["loop"])
+            summary["validation_map_registrations"] = len(residuals["map"])
+        if self.cv_results_:
+            kept, odo = self.cv_results_[self.selected_], self.cv_results_["odometry"]
+            summary["by_horizon"] = {
+                h: {
+                    "trans_m": kept["trans_m"][h],
+                    "rot_deg": kept["rot_deg"][h],
+                    "odometry_trans_m": odo["trans_m"][h],
+                    "odometry_rot_deg": odo["rot_deg"][h],
+                }
+                for h in odo["trans_m"]
+                if h in kept["trans_m"]
+            }
+        self.fit_summary_ = summary
+        return self
+
+    @property
+    def map_points_(self):
+        check_is_fitted(self)
+        return getattr(self.method_, "points", None)
+
+    def predict(self, X, start=None, smooth=True) -> np.ndarray:
+        """Poses ``x, y, yaw`` (radians) of every row, from ``start``.
+
+        Parameters
+        ----------
+        X : pandas.DataFrame
+            Synchronized frame, rows in time order (one run).
+        start : array-like of shape (3,) or None, default=None
+            Pose of row 0; None is the odometry pose of row 0 (the result is
+            then in the odometry's frame).
+        smooth : bool, default=True
+            For the graph: every row as the optimized graph has it at the end
+            of the run (smoothed; loop closures correct the poses before
+            them). False: each row as the graph had it at its own time, what
+            :meth:`stream` gives online.
+
+        Returns
+        -------
+        poses : ndarray of shape (n, 3)
+        """
+        check_is_fitted(self)
+        self._check_X(X)
+        if start is None:
+            start = odometry_poses(X.iloc[:1], self.odometry)[0]
+        start = np.asarray(start, np.float64).reshape(3)
+        if not np.isfinite(start).all():
+            raise RecordingError(f"PoseTracker.predict: start pose {start} is not finite")
+        data = self._data(X, self.matcher_)
+        rows = np.arange(len(X))
+        if isinstance(self.method_, GraphCandidate):
+            poses = self.method_.poses(data, rows, start, smooth=smooth)
+            if not np.isfinite(poses).all():
+                warn(
+                    "PoseTracker: the pose graph gave non-finite poses (a "
+                    "degenerate graph); falling back to the odometry",
+                    DataWarning,
+                )
+                poses = geometry.integrate(start, data["odom"])
+            return poses
+        return self.method_.poses(data, rows, start)
+
+    def stream(self, start):
+        """An online tracker: one scan and odometry pose in, one pose out.
+
+        Parameters
+        ----------
+        start : array-like of shape (3,)
+            The pose of the first row.
+
+        Returns
+        -------
+        stream : TrackerStream
+            Its ``update(ranges, odometry_pose)`` gives the poses
+            ``predict(X, start, smooth=False)`` gives for the same rows.
+        """
+        from ._stream import TrackerStream
+
+        check_is_fitted(self)
+        return TrackerStream(self, start)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.two_d_array = False
+        tags.target_tags.multi_output = True
+        return tags
+
+
+def _fold_summary(folds) -> dict:
+    """Mean score and per-horizon errors of a candidate over its folds."""
+    horizons = dict.fromkeys(h for f in folds for h in f["trans_m"])
+    return {
+        "score": float(np.mean([f["score"] for f in folds])),
+        "fold_scores": [f["score"] for f in folds],
+        "trans_m": {
+            h: float(np.mean([f["trans_m"][h] for f in folds if h in f["trans_m"]]))
+            for h in horizons
+        },
+        "rot_deg": {
+            h: float(np.mean([f["rot_deg"][h] for f in folds if h in f["rot_deg"]]))
+            for h in horizons
+        },
+        "folds": folds,
+    }
+
+
+def _learned_noise(residuals) -> dict:
+    """Sigmas of the map and loop factors from out-of-fold registrations."""
+    learned = {}
+    for key in ("map", "loop"):
+        if len(residuals[key]) >= 10:
+            measured, truth = (np.array(v) for v in zip(*residuals[key]))
+            learned[key] = fit_pose_noise(measured, truth)
+    return learned
