@@ -184,11 +184,10 @@ class GraphCandidate:
         # Keyframe rows relative to the fitting rows (all before ``rows[-1]``).
         anchors = data["anchor"][rows] - rows[0]
         anchors[(data["anchor"][rows] < rows[0]) | (data["anchor"][rows] < 0)] = -1
-        self.noise.update(
-            fit_noise_models(
-                data["odom"][rows], truth[rows], anchors, data["anchor_motion"][rows]
-            )
+        models = fit_noise_models(
+            data["odom"][rows], truth[rows], anchors, data["anchor_motion"][rows]
         )
+        self.noise.update(odometry=models["odometry"], matcher=models["matcher"])
         if self.use_map:
             matcher = data["matcher"]
             self.points = map_points(

@@ -221,17 +221,19 @@ def fit_noise_models(odometry, truth, anchors=None, motions=None, cap=10.0) -> d
 
     Returns
     -------
-    models : dict of str to ndarray of shape (2, 3)
-        ``odometry`` and ``matcher`` (:func:`step_sigmas`).
+    models : dict of str to ndarray
+        ``odometry`` and ``matcher`` models ``(2, 3)`` (:func:`step_sigmas`),
+        and ``targets``: the sigmas ``(2,)`` (m per axis, rad) of the
+        targets' own noise.
     """
     coef, const = fit_motion_noise(odometry, truth, cap=cap, constant=True)
     if anchors is None:
-        return {"odometry": coef}
+        return {"odometry": coef, "targets": np.sqrt(const)}
     matcher, floor = fit_anchor_noise(anchors, motions, truth, cap, constant=True)
     common = np.minimum(const, floor)
     coef[:, 0] += const - common
     matcher[:, 0] = np.maximum(floor - common, _MIN_SIGMA**2)
-    return {"odometry": coef, "matcher": matcher}
+    return {"odometry": coef, "matcher": matcher, "targets": np.sqrt(common)}
 
 
 def fit_pose_noise(measured, truth, cap=10.0, default=None) -> np.ndarray:

@@ -33,7 +33,7 @@ from ..exceptions import ConfigError, DataWarning, RecordingError
 from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
-from ._noise import fit_pose_noise
+from ._noise import fit_noise_models, fit_pose_noise
 from ._scores import relation_score
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
@@ -101,7 +101,10 @@ class PoseTracker(
     harm_tolerance : float, default=0.05
         A candidate is kept only where its validation error at every horizon,
         in translation and in rotation, is at most ``1 + harm_tolerance``
-        times the raw odometry's (plus 1 mm or 0.01°); else the best
+        times the raw odometry's plus what the targets' own noise can hide
+        (twice its sigma, estimated on the training span: a dense ground
+        truth that follows the odometry between sparse corrections favours
+        the odometry by that much; at least 1 mm and 0.01°); else the best
         candidate that is, down to the odometry itself.
     window : int, default=25
         Rows per block in the fit of the linear corrections.
@@ -129,6 +132,9 @@ class PoseTracker(
         Per candidate: ``score`` (mean), ``fold_scores``, ``trans_m`` and
         ``rot_deg`` per horizon (mean over the folds), ``harmless``
         (no worse than the odometry at every horizon) and ``folds``.
+    target_noise_ : ndarray of shape (2,)
+        Sigmas (m per axis, rad) of the targets' own noise, estimated on the
+        training span (:func:`~seq2seq_pose.localization.fit_noise_models`).
     fit_summary_ : dict
         ``selected``, ``fused`` (the sources of the kept candidate), whether
         it was ``trained``, the ``loops`` and map registrations found in the
@@ -374,6 +380,7 @@ class PoseTracker(
                 self.cv_results_[label] = _fold_summary(folds)
         if "odometry" not in names:
             options.pop("odometry")
+        self.target_noise_ = self._target_noise(data[0], truth)
         label = self._select(options)
         name, j = options[label]
         learned = _learned_noise(residuals[j])
@@ -429,10 +436,20 @@ class PoseTracker(
             stamps[val], truth[val], poses, self.horizons, self.rotation_weight
         )
 
+    @staticmethod
+    def _target_noise(data, truth) -> np.ndarray:
+        anchors = data.get("anchor")
+        models = fit_noise_models(
+            data["odom"], truth, anchors, data.get("anchor_motion")
+        )
+        return models["targets"]
+
     def _select(self, options) -> str:
         """The best-scoring candidate no worse than the odometry at any horizon."""
         reference = self.cv_results_["odometry"]
-        tol, (floor_m, floor_deg) = self.harm_tolerance, _HARM_FLOOR
+        tol = self.harm_tolerance
+        floor_m = max(_HARM_FLOOR[0], 2 * self.target_noise_[0])
+        floor_deg = max(_HARM_FLOOR[1], np.degrees(2 * self.target_noise_[1]))
         for label in self.cv_results_:
             r = self.cv_results_[label]
             r["harmless"] = all(
@@ -486,6 +503,7 @@ class PoseTracker(
         if residuals is not None:
             summary["validation_loops"] = len(residuals["loop"])
             summary["validation_map_registrations"] = len(residuals["map"])
+            summary["target_noise"] = [float(v) for v in self.target_noise_]
         if self.cv_results_:
             kept, odo = self.cv_results_[self.selected_], self.cv_results_["odometry"]
             summary["by_horizon"] = {
