@@ -59,6 +59,7 @@ __getattr__, __dir__, __all__ = attach(
         "odometry",
         "pipelines",
         "preprocessing",
+        "recording",
         "scan_matching",
     ),
     eager=(

@@ -1,7 +1,7 @@
 """Pure angle helpers shared by the transformers, filters and metrics.
 
 Angles are radians everywhere in the data model (see
-:mod:`seq2seq_pose._validation`). The one exception the thesis fixes is the
+:mod:`seq2seq_pose.recording`). The one exception the thesis fixes is the
 networks' yaw: the orientation network reads and predicts yaw in degrees
 (eq. 3.1), and so do the joint pose network's yaw words. The conversions
 across that boundary are :func:`yaw_for_network` and :func:`yaw_from_network`,

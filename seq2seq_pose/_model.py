@@ -24,18 +24,20 @@ from sklearn.utils.validation import check_is_fitted
 from . import geometry
 from ._angles import wrap_angle, yaw_for_network, yaw_from_network
 from ._structure import row_context
-from ._validation import (
+from ._warnings import warn
+from .exceptions import DataWarning, RecordingError, Seq2SeqPoseError
+from .recording import (
     GROUND_TRUTH_FIELDS,
     STAMP,
     check_recording,
     column,
     first_non_numeric,
     is_range_field,
+    motion_between,
     real_values,
     split_column,
+    topic_poses,
 )
-from ._warnings import warn
-from .exceptions import DataWarning, RecordingError, Seq2SeqPoseError
 
 TARGET = "target"  # topic name of the targets inside the synchronized frame
 _NOT_INPUTS = ("encoders", "ground_truth", TARGET)
@@ -166,12 +168,10 @@ class PoseModel(BaseEstimator):
                 f"ground_truth={self.ground_truth!r}: no such topic "
                 f"(topics present: {list(rec)})"
             )
-        from .io import pose_frame_of
-
         frame = rec[self.ground_truth]
         if "yaw" not in frame.columns and {"x", "y"} <= set(frame.columns):
             # An Odometry or PoseStamped topic: yaw from its quaternion.
-            return pose_frame_of(frame, f"topic {self.ground_truth!r}")
+            return topic_poses(frame, f"topic {self.ground_truth!r}")
         missing = [f for f in GROUND_TRUTH_FIELDS if f not in frame.columns]
         if missing:
             raise RecordingError(
@@ -432,10 +432,8 @@ class PoseModel(BaseEstimator):
         odometry = getattr(self.pose_, "odometry", None)
         if stamps[k] == stamp or odometry not in recording:
             return start
-        from .localization import odometry_between
-
         return geometry.compose(
-            start, odometry_between(recording[odometry], stamps[k], stamp)
+            start, motion_between(recording[odometry], stamps[k], stamp)
         )
 
     def _synced_chunks(self, topics: dict, chunk_size: int):

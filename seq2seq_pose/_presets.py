@@ -15,15 +15,15 @@ import numpy as np
 from sklearn.base import clone
 
 from ._model import PoseModel
-from ._validation import (
+from .exceptions import ConfigError, RecordingError
+from .preprocessing import SyncTopics
+from .recording import (
     GROUND_TRUTH_FIELDS,
     LASER_PREFIX,
     QUAT_FIELDS,
     check_recording,
     is_laser_frame,
 )
-from .exceptions import ConfigError, RecordingError
-from .preprocessing import SyncTopics
 
 __all__ = ["PRESETS", "make_model"]
 

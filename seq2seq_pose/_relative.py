@@ -14,11 +14,11 @@ from sklearn.base import (
 from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
-from ._angles import quat_to_yaw, wrap_angle, yaw_for_network
+from ._angles import wrap_angle, yaw_for_network
 from ._structure import predict_stages, row_context
-from ._validation import QUAT_FIELDS, split_column
 from .exceptions import RecordingError
 from .filters._median_slope import _periods
+from .recording import split_column, yaw_of
 
 
 class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
@@ -86,12 +86,11 @@ class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
                 columns.append(X[name].to_numpy(np.float64))
                 continue
             topic, field = split_column(name)
-            quat = [f"{topic}.{q}" for q in QUAT_FIELDS]
-            if field != "yaw" or not all(q in X.columns for q in quat):
+            yaw = yaw_of(X, topic) if field == "yaw" else None  # no yaw column
+            if yaw is None:
                 raise RecordingError(
                     f"OdometryRelative: no column {name!r} in X (base={self.base})"
                 )
-            yaw = quat_to_yaw(*(X[q].to_numpy(np.float64) for q in quat))
             degrees = _periods(self.angular, len(self.base))[len(columns)] == 360
             columns.append(yaw_for_network(yaw) if degrees else yaw)
         return np.column_stack(columns)

@@ -34,10 +34,10 @@ from sklearn.utils.validation import check_is_fitted
 from ._angles import wrap_angle, yaw_from_network
 from ._relative import OdometryRelative
 from ._structure import row_context
-from ._validation import LASER_ATTRS, finite_float
 from ._warnings import external_stacklevel
 from .exceptions import ConfigError, DataWarning, RecordingError
 from .filters._median_slope import MedianSlopeFilter, median_slope_filter
+from .recording import LASER_ATTRS, finite_float
 
 
 def _split(estimator) -> tuple[Pipeline | None, object]:

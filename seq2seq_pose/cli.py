@@ -20,6 +20,7 @@ import pandas as pd
 from ._atomic import atomic_write, write_text
 from ._version import __version__
 from .exceptions import ConfigError, ReaderError, Seq2SeqPoseError
+from .recording import poses_at, topic_poses
 
 MODEL_FORMAT = "seq2seq_pose.PoseModel"
 PRESETS = ("best", "thesis")
@@ -272,7 +273,7 @@ def _read(path, topics: dict | None = None) -> dict:
 
 # ------------------------------------------------------------------ time windows
 def _lasers(recording: dict) -> list[str]:
-    from ._validation import is_laser_frame
+    from .recording import is_laser_frame
 
     return [k for k, f in recording.items() if is_laser_frame(f)]
 
@@ -354,8 +355,6 @@ def _pose_file_kind(path: Path) -> str:
 
 
 def _read_pose_csv(path: Path) -> pd.DataFrame:
-    from .io import pose_frame_of
-
     try:
         frame = pd.read_csv(path)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeError) as exc:
@@ -367,7 +366,7 @@ def _read_pose_csv(path: Path) -> pd.DataFrame:
                 frame = frame.rename(columns={alias: "stamp"})
                 break
     try:
-        return pose_frame_of(frame, str(path))
+        return topic_poses(frame, str(path))
     except Seq2SeqPoseError as exc:
         raise ReaderError(
             f"{exc} (a pose CSV has columns stamp, x, y and yaw (rad) or qx, qy, qz, "
@@ -397,8 +396,6 @@ def _read_poses(path, what: str = "poses") -> pd.DataFrame:
 def _load_ground_truth(spec: str, recording: dict | None, bag) -> tuple:
     """``(poses, note, topic)``: the ground truth that ``spec`` names, a note on
     how it was built, and the recording topic it came from (or None)."""
-    from .io import pose_frame_of
-
     path = Path(spec)
     if path.exists():
         kind = _pose_file_kind(path)
@@ -442,7 +439,7 @@ def _load_ground_truth(spec: str, recording: dict | None, bag) -> tuple:
 
         key = topic_key(spec)
         if key in recording:
-            truth = pose_frame_of(recording[key], f"topic {spec!r}")
+            truth = topic_poses(recording[key], f"topic {spec!r}")
             return truth, f"{len(truth)} ground-truth poses from topic {spec}", key
         where = f"and {bag} has no topic {key!r} (topics: {sorted(recording)})"
     else:
@@ -453,9 +450,9 @@ def _load_ground_truth(spec: str, recording: dict | None, bag) -> tuple:
 def _ground_truth_of_bag(path: Path, topic: str | None) -> tuple:
     """The poses of one topic of another bag (``BAG:TOPIC``, or its only pose
     topic: ``ground_truth`` first, then a single ``PoseStamped`` / ``Odometry``)."""
-    from ._validation import is_laser_frame
-    from .io import pose_frame_of, read_recording
+    from .io import read_recording
     from .io._frames import topic_key
+    from .recording import is_laser_frame
 
     other = read_recording(path)
     if topic:
@@ -476,7 +473,7 @@ def _ground_truth_of_bag(path: Path, topic: str | None) -> tuple:
                 f"{path}:/TOPIC (pose topics: {sorted(poses) or 'none'})"
             )
         key = poses[0]
-    truth = pose_frame_of(other[key], f"{path}:{key}")
+    truth = topic_poses(other[key], f"{path}:{key}")
     return truth, f"{len(truth)} ground-truth poses from {path.name}:{key}", None
 
 
@@ -689,11 +686,9 @@ def _selected(model):
 
 
 def _pose_frame(frame):
-    from .io import pose_frame_of
-
     if "yaw" in frame.columns and {"x", "y"} <= set(frame.columns):
         return frame
-    return pose_frame_of(frame, "ground_truth")
+    return topic_poses(frame, "ground_truth")
 
 
 # ------------------------------------------------------------------ predict
@@ -780,22 +775,6 @@ def _predict(args) -> int:
 
 
 # ------------------------------------------------------------------ evaluate
-def _interp_poses(stamps: np.ndarray, frame: pd.DataFrame) -> pd.DataFrame:
-    """``frame`` (stamp, x, y, yaw) interpolated linearly at ``stamps``."""
-    from ._angles import wrap_angle
-
-    t = frame["stamp"].to_numpy()
-    yaw = np.unwrap(frame["yaw"].to_numpy())
-    return pd.DataFrame(
-        {
-            "stamp": stamps,
-            "x": np.interp(stamps, t, frame["x"].to_numpy()),
-            "y": np.interp(stamps, t, frame["y"].to_numpy()),
-            "yaw": wrap_angle(np.interp(stamps, t, yaw)),
-        }
-    )
-
-
 def _relation_figures(poses, relations, args, label) -> dict:
     import warnings
 
@@ -845,7 +824,7 @@ def _truth_figures(poses, truth, align: bool, label: str) -> dict:
     est = poses.loc[inside].reset_index(drop=True)
     if len(est) == 0:
         raise CommandError("no pose lies within the span of the ground truth")
-    ref = _interp_poses(est["stamp"].to_numpy(), truth)
+    ref = poses_at(truth, est["stamp"].to_numpy())
     values = est[["x", "y", "yaw"]].to_numpy()
     if align:
         values = metrics.align_se2(values, ref[["x", "y"]].to_numpy()).aligned
@@ -944,7 +923,7 @@ def _plot(path: Path, est, odom, truth) -> None:
             continue
         xy = frame[["x", "y"]].to_numpy()
         if frame is not ref:
-            target = _interp_poses(frame["stamp"].to_numpy(), ref)[["x", "y"]]
+            target = poses_at(ref, frame["stamp"].to_numpy())[["x", "y"]]
             xy = align_se2(xy, target.to_numpy()).aligned
         ax.plot(xy[:, 0], xy[:, 1], style, lw=1.0, label=label)
     if truth is None and odom is not None:
@@ -979,11 +958,9 @@ def _evaluate(args) -> int:
     recording = _read(args.bag) if args.bag else None
     odom = None
     if args.baseline:
-        from .io import pose_frame_of
-
         if "odom" not in recording:
             raise CommandError(f"{args.bag}: no odom topic for --baseline odometry")
-        raw = pose_frame_of(recording["odom"], "odom")
+        raw = topic_poses(recording["odom"], "odom")
         inside = (poses["stamp"] >= raw["stamp"].iloc[0]) & (
             poses["stamp"] <= raw["stamp"].iloc[-1]
         )
@@ -991,7 +968,7 @@ def _evaluate(args) -> int:
             raise CommandError(
                 f"{args.bag}: its odometry overlaps none of the poses of {args.poses}"
             )
-        odom = _interp_poses(poses.loc[inside, "stamp"].to_numpy(), raw)
+        odom = poses_at(raw, poses.loc[inside, "stamp"].to_numpy())
     result: dict = {"poses": str(args.poses), "n_poses": int(len(poses))}
     text = []
     if args.relations:

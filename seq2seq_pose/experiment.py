@@ -16,16 +16,15 @@ import numpy as np
 import pandas as pd
 
 from . import metrics
-from ._angles import quat_to_yaw
 from ._model import PoseModel
 from ._relative import OdometryRelative
-from ._validation import STAMP
 from .datasets._intel import intel_model_settings
 from .exceptions import ConfigError
 from .geometry import increments, integrate
 from .metrics import poses_at
 from .pipelines import network_prefixes, predict_stages
 from .preprocessing._sync import SyncTopics
+from .recording import QUAT_FIELDS, STAMP, column, yaw_of
 
 # The report and the pipeline helpers moved to the rooms of what they serve;
 # their names stay importable from here for code written against the earlier
@@ -243,12 +242,10 @@ def odometry_baseline(X: pd.DataFrame, start) -> np.ndarray | None:
     None where ``X`` has no ``odom`` pose."""
     if not {"odom.x", "odom.y"} <= set(X.columns) or not len(X):
         return None
-    quaternion = [f"odom.{c}" for c in ("qx", "qy", "qz", "qw")]
-    if set(quaternion) <= set(X.columns):
-        yaw = quat_to_yaw(*(X[c].to_numpy(np.float64) for c in quaternion))
-    elif "odom.yaw" in X.columns:
-        yaw = X["odom.yaw"].to_numpy(np.float64)
-    else:
+    # The quaternion first: an ``odom.yaw`` column may be the networks' degrees.
+    quaternion = [column("odom", q) for q in QUAT_FIELDS]
+    yaw = yaw_of(X[quaternion] if set(quaternion) <= set(X.columns) else X, "odom")
+    if yaw is None:
         return None
     poses = np.column_stack(
         [X["odom.x"].to_numpy(np.float64), X["odom.y"].to_numpy(np.float64), yaw]

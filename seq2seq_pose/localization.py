@@ -59,9 +59,9 @@ from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
 from ._compat import NewParametersLoadAsDefaults
-from ._validation import STAMP
 from ._warnings import warn
 from .exceptions import ConfigError, DataWarning, RecordingError
+from .recording import STAMP
 from .scan_matching import (
     MATCH_TOPIC,
     ScanMatcher,

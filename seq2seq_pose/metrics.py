@@ -38,12 +38,11 @@ from sklearn.metrics import get_scorer as _sklearn_get_scorer
 from sklearn.metrics import make_scorer
 
 from . import geometry
-from ._angles import quat_to_yaw
-from ._validation import STAMP, require_columns
 from ._warnings import external_stacklevel
 from .exceptions import DataWarning
 from .geometry import angle_difference, wrap_angle
 from .preprocessing._sync import SyncTopics
+from .recording import QUAT_FIELDS, STAMP, require_columns, yaw_of
 
 __all__ = [
     "ErrorStats",
@@ -73,15 +72,13 @@ RELATION_COLUMNS = ("t1", "t2", "x", "y", "yaw")
 # --------------------------------------------------------------------------
 # input checks
 # --------------------------------------------------------------------------
-_QUAT = ("qx", "qy", "qz", "qw")
 
 
 def _as_array(values, name: str, poses: bool = True) -> np.ndarray:
     if poses and isinstance(values, pd.DataFrame) and {"x", "y"} <= set(values.columns):
-        if "yaw" not in values.columns and set(_QUAT) <= set(values.columns):
+        if "yaw" not in values.columns and set(QUAT_FIELDS) <= set(values.columns):
             # an odometry frame: yaw of its quaternion (eq. 3.1)
-            q = (values[c].to_numpy(np.float64) for c in _QUAT)
-            values = values[["x", "y"]].assign(yaw=quat_to_yaw(*q))
+            values = values[["x", "y"]].assign(yaw=yaw_of(values))
         cols = ["x", "y", "yaw"] if "yaw" in values.columns else ["x", "y"]
         values = values[cols]
     try:

@@ -26,9 +26,9 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
-from ._validation import LASER_PREFIX, column, laser_topics
 from .exceptions import RecordingError
 from .preprocessing._base import FrameTransformerMixin
+from .recording import LASER_PREFIX, column, laser_topics
 from .scan_matching import INCREMENT_FIELDS, _beams, odometry_poses
 
 __all__ = ["MotionFeatures", "motion_targets"]

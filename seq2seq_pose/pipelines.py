@@ -57,7 +57,6 @@ from sklearn.preprocessing import StandardScaler
 from ._angles import yaw_for_network
 from ._relative import OdometryRelative
 from ._structure import predict_stages, row_context
-from ._validation import LASER_PREFIX, column, require_columns
 from .exceptions import ConfigError, RecordingError
 from .filters._median_slope import MedianSlopeFilter
 from .nn._orientation import LSTMOrientationRegressor
@@ -66,6 +65,7 @@ from .preprocessing._columns import SelectColumns, WeightColumns
 from .preprocessing._lidar import LidarDecimator
 from .preprocessing._quaternion import QuatToYaw
 from .preprocessing._tokenizer import CmTokenizer
+from .recording import LASER_PREFIX, column, require_columns
 
 __all__ = [
     "ORIENTATION_LR",

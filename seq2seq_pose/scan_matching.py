@@ -39,7 +39,9 @@ from sklearn.utils.validation import check_is_fitted
 from . import geometry
 from ._angles import quat_to_yaw
 from ._compat import NewParametersLoadAsDefaults
-from ._validation import (
+from .exceptions import ConfigError, RecordingError
+from .preprocessing._base import FrameTransformerMixin
+from .recording import (
     QUAT_FIELDS,
     STAMP,
     column,
@@ -49,8 +51,6 @@ from ._validation import (
     split_column,
     topic_columns,
 )
-from .exceptions import ConfigError, RecordingError
-from .preprocessing._base import FrameTransformerMixin
 
 __all__ = ["ScanMatcher", "map_points", "odometry_poses"]
 

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from seq2seq_pose._validation import range_field
+from seq2seq_pose.recording import range_field
 
 
 def pytest_configure(config):

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from hypothesis import strategies as st
 
-from seq2seq_pose._validation import range_field
+from seq2seq_pose.recording import range_field
 
 BIG = 1e12
 SPECIALS = (np.nan, np.inf, -np.inf)

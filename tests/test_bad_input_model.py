@@ -30,7 +30,7 @@ from seq2seq_pose import (
     MedianSlopeFilter,
     RecordingError,
 )
-from seq2seq_pose._validation import range_field
+from seq2seq_pose.recording import range_field
 
 # pose_model, fitted once for the module, also loads torch and the networks and
 # runs their first fit before any timed example: alone in a worker, the first

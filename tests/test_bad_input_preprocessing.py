@@ -52,7 +52,7 @@ from seq2seq_pose import (
     SyncTopics,
     metrics,
 )
-from seq2seq_pose._validation import QUAT_FIELDS, THESIS_FEATURES, range_field
+from seq2seq_pose.recording import QUAT_FIELDS, THESIS_FEATURES, range_field
 
 pytestmark = pytest.mark.usefixtures("bad_input_counts")
 

@@ -9,8 +9,8 @@ import pytest
 from conftest import make_toy_recording
 
 from seq2seq_pose import DataWarning, ReaderError, RecordingError
-from seq2seq_pose._validation import ODOM_FIELDS, range_field
 from seq2seq_pose.io import _bag, read_bag, read_recording, write_bag
+from seq2seq_pose.recording import ODOM_FIELDS, range_field
 
 INTEL_BAG = files("seq2seq_pose.datasets") / "data" / "intel" / "intel.orig.bag"
 

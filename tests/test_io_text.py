@@ -11,7 +11,6 @@ import pytest
 from conftest import make_toy_recording
 
 from seq2seq_pose import ReaderError, RecordingError
-from seq2seq_pose._validation import ENCODER_FIELDS, range_field
 from seq2seq_pose.io import (
     read_carmen,
     read_recording,
@@ -21,6 +20,7 @@ from seq2seq_pose.io import (
 )
 from seq2seq_pose.io._frames import split_stamps
 from seq2seq_pose.io._relations import relation_errors
+from seq2seq_pose.recording import ENCODER_FIELDS, range_field
 
 DATA = files("seq2seq_pose.datasets") / "data"
 MIT_LOG = DATA / "mit_csail" / "mit-csail.clf.gz"

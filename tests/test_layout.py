@@ -113,7 +113,7 @@ LAYERS = (
     {"geometry", "_angles"},
     {
         "exceptions",
-        "_validation",
+        "recording",
         "_robot",
         "_structure",
         "_warnings",

@@ -7,7 +7,12 @@ import pandas as pd
 import pytest
 
 from seq2seq_pose._angles import angle_difference, quat_to_yaw
-from seq2seq_pose._validation import (
+from seq2seq_pose.datasets import Room, make_monarch_run, thesis_room
+from seq2seq_pose.datasets._raycast import cast_rays
+from seq2seq_pose.datasets._simulator import LASERS, RATES, TOPICS
+from seq2seq_pose.datasets._trajectory import TRAJECTORIES
+from seq2seq_pose.exceptions import DataWarning
+from seq2seq_pose.recording import (
     ENCODER_FIELDS,
     GROUND_TRUTH_FIELDS,
     LASER_ATTRS,
@@ -16,11 +21,6 @@ from seq2seq_pose._validation import (
     check_recording,
     range_field,
 )
-from seq2seq_pose.datasets import Room, make_monarch_run, thesis_room
-from seq2seq_pose.datasets._raycast import cast_rays
-from seq2seq_pose.datasets._simulator import LASERS, RATES, TOPICS
-from seq2seq_pose.datasets._trajectory import TRAJECTORIES
-from seq2seq_pose.exceptions import DataWarning
 
 CLEAN = {"range_noise": 0.0, "dropout_rate": 0.0, "slip": 0.0, "odom_scale_error": 0.0}
 

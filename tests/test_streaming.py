@@ -17,9 +17,9 @@ from seq2seq_pose import (
     StreamingPoseEstimator,
     SyncTopics,
 )
-from seq2seq_pose._validation import LASER_ATTRS
 from seq2seq_pose.datasets import make_monarch_run
 from seq2seq_pose.pipelines import make_orientation_pipeline, make_position_pipeline
+from seq2seq_pose.recording import LASER_ATTRS
 
 
 def tiny_model(causal=True):

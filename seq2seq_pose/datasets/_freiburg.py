@@ -21,13 +21,13 @@ from pathlib import Path
 import pandas as pd
 from sklearn.utils import Bunch
 
-from .._validation import is_laser_frame
 from ..exceptions import DataWarning, ReaderError
 from ..io._carmen import read_carmen
 from ..io._dispatch import read_recording
 from ..io._ground_truth import anchor_odometry
 from ..io._match import match_scans
 from ..io._relations import read_relations
+from ..recording import is_laser_frame
 
 
 def _laser_key(recording: dict, scan: str, path) -> str:

@@ -35,9 +35,9 @@ from .._robot import (
     WHEEL_RADIUS,
     monarch_wheel_matrix,
 )
-from .._validation import ENCODER_FIELDS, STAMP, range_field
 from ..geometry import compose
 from ..odometry._kinematics import integrate_body_increments, wheel_velocities_to_twist
+from ..recording import ENCODER_FIELDS, STAMP, range_field
 from ._raycast import cast_rays
 from ._room import Room, thesis_room
 from ._trajectory import (

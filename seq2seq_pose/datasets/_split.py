@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._validation import STAMP, check_recording
+from ..recording import STAMP, check_recording
 
 
 def split_recording(recording, fraction: float = 0.6, reference: str | None = None):

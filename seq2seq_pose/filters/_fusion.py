@@ -151,10 +151,10 @@ from sklearn.utils.validation import check_is_fitted
 from .. import geometry
 from .._angles import quat_to_yaw
 from .._compat import NewParametersLoadAsDefaults
-from .._validation import QUAT_FIELDS, column, real_values, require_columns
 from .._warnings import external_stacklevel
 from ..exceptions import DataWarning, RecordingError
 from ..geometry import wrap_angle
+from ..recording import QUAT_FIELDS, column, real_values, require_columns
 from ._ekf import _GATING_CODES, _backfill, _forward, _full, _Noise, _smooth, _start
 from ._noise import (
     _EYE,

@@ -90,7 +90,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from .._angles import wrap_angle
 from .._structure import row_context
-from .._validation import group_codes
+from ..recording import group_codes
 
 _PERIODS = {None: np.nan, "radians": 2 * np.pi, "degrees": 360.0}
 
@@ -168,7 +168,7 @@ def _max_slopes(max_slope, n_columns: int) -> np.ndarray:
 
 def _per_group(func, y: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
     """Apply ``func`` to each group's rows as one sequence (all rows if None);
-    ``groups`` are the codes of :func:`~seq2seq_pose._validation.group_codes`."""
+    ``groups`` are the codes of :func:`~seq2seq_pose.recording.group_codes`."""
     if groups is None:
         return func(y)
     out = None

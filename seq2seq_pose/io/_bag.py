@@ -21,7 +21,9 @@ import numpy as np
 
 from .._angles import quat_to_yaw, yaw_to_quat
 from .._robot import TICKS_PER_REV
-from .._validation import (
+from .._warnings import external_stacklevel
+from ..exceptions import DataWarning, ReaderError, RecordingError
+from ..recording import (
     ENCODER_FIELDS,
     GROUND_TRUTH_FIELDS,
     LASER_ATTRS,
@@ -30,8 +32,6 @@ from .._validation import (
     check_recording,
     range_field,
 )
-from .._warnings import external_stacklevel
-from ..exceptions import DataWarning, ReaderError, RecordingError
 from ._files import file_problem
 from ._frames import (
     encoder_frame,

@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import check_recording
 from .._warnings import warn
 from ..exceptions import DataWarning, ReaderError, RecordingError
+from ..recording import check_recording
 from ._files import file_problem, parse_float, parse_int
 from ._frames import laser_frame, planar_odom_frame, pose_frame, reader_error
 

@@ -20,8 +20,8 @@ import pandas as pd
 
 from .._angles import quat_to_yaw
 from .._robot import TICKS_PER_REV
-from .._validation import LASER_ATTRS, check_recording
 from ..exceptions import DataWarning, ReaderError
+from ..recording import LASER_ATTRS, check_recording
 from ._files import file_problem
 from ._frames import (
     encoder_frame,

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import is_laser_frame, laser_geometry
 from ..exceptions import DataWarning, ReaderError
+from ..recording import is_laser_frame, laser_geometry
 from ._carmen import ORDER_STEP, _open_text
 from ._dispatch import _reader, read_recording
 from ._frames import reader_error, topic_key

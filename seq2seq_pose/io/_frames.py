@@ -2,7 +2,7 @@
 and the data model's frame constructors.
 
 Each reader collects plain arrays (stamps and values) and hands them to the
-constructors of the data model (:mod:`seq2seq_pose._validation`, re-exported
+constructors of the data model (:mod:`seq2seq_pose.recording`, re-exported
 here), so that every frame is built once, with float64 columns named as the
 data model says, whatever the file format.
 """
@@ -13,7 +13,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .._validation import (
+from ..exceptions import ReaderError
+from ..recording import (
     encoder_frame,
     frame_layout,
     laser_frame,
@@ -21,7 +22,6 @@ from .._validation import (
     planar_odom_frame,
     pose_frame,
 )
-from ..exceptions import ReaderError
 
 __all__ = [
     "NS_PER_S",

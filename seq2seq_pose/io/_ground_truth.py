@@ -6,59 +6,29 @@ import numpy as np
 import pandas as pd
 
 from .. import geometry
-from .._angles import quat_to_yaw, wrap_angle
-from .._validation import QUAT_FIELDS, STAMP, check_topic_frame, require_columns
+from .._angles import wrap_angle
 from ..exceptions import RecordingError
+from ..recording import STAMP, check_topic_frame, topic_poses, yaw_of
 from ._frames import pose_frame
 
 
 def _planar(frame, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stamps, ``(n, 2)`` positions and yaw of a pose or odometry frame."""
-    frame = check_topic_frame(frame, name)
-    require_columns(frame, ["x", "y"], name)
-    if "yaw" in frame.columns:
-        yaw = frame["yaw"].to_numpy(np.float64)
-    elif all(q in frame.columns for q in QUAT_FIELDS):
-        yaw = quat_to_yaw(*(frame[q].to_numpy(np.float64) for q in QUAT_FIELDS))
-    else:
-        raise RecordingError(f"{name}: needs a 'yaw' column or qx, qy, qz, qw")
-    xy = frame[["x", "y"]].to_numpy(np.float64)
-    bad = ~(np.isfinite(xy).all(axis=1) & np.isfinite(yaw))
-    if bad.any():
-        raise RecordingError(
-            f"{name}: {int(bad.sum())} non-finite pose(s), first at row "
-            f"{int(np.flatnonzero(bad)[0])}"
-        )
-    return frame[STAMP].to_numpy(np.float64), xy, yaw
+    """Stamps, ``(n, 2)`` positions and yaw (as read, not wrapped) of a pose
+    or odometry frame."""
+    frame = check_topic_frame(frame, name)  # once: it warns about what it fixes
+    poses = topic_poses(frame, name)  # the column and finiteness checks
+    xy = poses[["x", "y"]].to_numpy(np.float64)
+    return poses[STAMP].to_numpy(np.float64), xy, yaw_of(frame)
 
 
 def pose_frame_of(frame, name: str = "poses") -> pd.DataFrame:
     """A frame of planar poses ``stamp, x, y, yaw`` from any pose-like frame.
 
-    Accepts what the toolkit produces and reads: a pose frame (``stamp, x, y,
-    yaw``, e.g. a ground-truth or ``PoseStamped`` topic, ``predict`` output,
-    :func:`read_tum`) or an ``Odometry`` frame (``x, y`` and the quaternion
-    ``qx, qy, qz, qw``, no ``yaw``): yaw comes from the quaternion (eq. 3.1).
-    Other columns are dropped.
-
-    Parameters
-    ----------
-    frame : pandas.DataFrame
-        With ``stamp, x, y`` and ``yaw`` or ``qx, qy, qz, qw``.
-    name : str, default="poses"
-        Used in error messages (the topic or file).
-
-    Returns
-    -------
-    poses : pandas.DataFrame
-        Float64 ``stamp, x, y, yaw`` (yaw in radians, wrapped into (-pi, pi]),
-        stamps strictly increasing (the stamp policy of the data model).
-
-    Raises
-    ------
-    RecordingError
-        No ``stamp``, ``x`` or ``y``; neither ``yaw`` nor a full quaternion;
-        non-finite poses.
+    The name the readers' users know for
+    :func:`seq2seq_pose.recording.topic_poses` (same parameters, same result):
+    a pose frame (``stamp, x, y, yaw``) or an ``Odometry`` frame (``x, y`` and
+    ``qx, qy, qz, qw``; yaw from the quaternion, eq. 3.1), other columns
+    dropped, yaw wrapped into (-pi, pi].
 
     Examples
     --------
@@ -71,8 +41,7 @@ def pose_frame_of(frame, name: str = "poses") -> pd.DataFrame:
     0    0.0  0.0  0.0  0.0000
     1    1.0  1.0  0.0  3.1416
     """
-    stamps, xy, yaw = _planar(frame, name)
-    return pose_frame(stamps, np.column_stack([xy, wrap_angle(yaw)]))
+    return topic_poses(frame, name)
 
 
 def _relative(xy_a, yaw_a, xy_b, yaw_b):

@@ -8,8 +8,8 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from .._validation import is_range_field
 from ..exceptions import RecordingError
+from ..recording import is_range_field
 
 _N_PROBES = 16  # beams compared first, to rule out most scans cheaply
 

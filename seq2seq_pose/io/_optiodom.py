@@ -21,8 +21,8 @@ import numpy as np
 import pandas as pd
 
 from .._angles import wrap_angle
-from .._validation import ENCODER_FIELDS, GROUND_TRUTH_FIELDS, STAMP, check_recording
 from ..exceptions import ReaderError
+from ..recording import ENCODER_FIELDS, GROUND_TRUTH_FIELDS, STAMP, check_recording
 
 N_FIELDS = 8
 _RUN_INDEX = re.compile(r"run-(\d+)")

@@ -15,8 +15,8 @@ import pandas as pd
 
 from .._angles import quat_to_yaw, yaw_to_quat
 from .._atomic import atomic_write, check_target
-from .._validation import check_topic_frame
 from ..exceptions import ReaderError
+from ..recording import check_topic_frame
 from ._files import file_problem
 
 HEADER = "# timestamp tx ty tz qx qy qz qw"

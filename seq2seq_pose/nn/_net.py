@@ -35,9 +35,9 @@ from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
-from .._validation import first_non_numeric, group_codes
 from .._warnings import external_stacklevel
 from ..exceptions import ConfigError, RecordingError, Seq2SeqPoseError
+from ..recording import first_non_numeric, group_codes
 
 OPTIMIZERS = {
     "adam": torch.optim.Adam,

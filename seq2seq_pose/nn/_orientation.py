@@ -11,8 +11,8 @@ from sklearn.base import _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .._validation import group_codes
 from .._warnings import external_stacklevel
+from ..recording import group_codes
 from ._modules import StackedLSTM
 from ._net import (
     NeuralRegressor,

@@ -8,8 +8,13 @@ import numpy as np
 from sklearn.base import clone
 
 from .. import geometry
-from .._validation import ENCODER_FIELDS, GROUND_TRUTH_FIELDS, check_recording
 from ..exceptions import RecordingError
+from ..recording import (
+    ENCODER_FIELDS,
+    GROUND_TRUTH_FIELDS,
+    check_recording,
+    poses_at,
+)
 from ._kinematics import MecanumOdometry, ticks_to_wheel_angles
 
 
@@ -33,10 +38,8 @@ def _segments(recording, odometry: MecanumOdometry, segment: int):
         if keep.sum() < 2 * segment + 1:
             raise RecordingError("the ground truth does not overlap the encoders")
     # ground truth at the encoder stamps; yaw unwrapped so it interpolates
-    t = gt["stamp"].to_numpy()
-    x = np.interp(stamps, t, gt["x"].to_numpy())
-    y = np.interp(stamps, t, gt["y"].to_numpy())
-    th = np.interp(stamps, t, np.unwrap(gt["yaw"].to_numpy()))
+    at = poses_at(gt, stamps, wrap=False)
+    x, y, th = (at[c].to_numpy() for c in GROUND_TRUTH_FIELDS)
     starts = np.arange(0, len(stamps) - segment, segment)
     ends = starts + segment
     heading = 0.5 * (th[starts] + th[ends])  # midpoint, as the integration

@@ -24,8 +24,8 @@ from sklearn.utils._param_validation import Interval, InvalidParameterError, Str
 
 from .._angles import wrap_angle
 from .._robot import LX, LY, TICKS_PER_REV, WHEEL_RADIUS, monarch_wheel_matrix
-from .._validation import ENCODER_FIELDS, STAMP, column, real_values
 from ..exceptions import RecordingError
+from ..recording import ENCODER_FIELDS, STAMP, column, real_values
 
 INTEGRATION_METHODS = ("midpoint", "exact", "euler")
 POSE_COLUMNS = (STAMP, "x", "y", "yaw")
@@ -255,7 +255,7 @@ class MecanumOdometry(TransformerMixin, BaseEstimator):
     -----
     The frame must have strictly increasing stamps (it is a time series; this
     transformer does not sort: use
-    :func:`seq2seq_pose._validation.check_topic_frame` first). NaN or inf
+    :func:`seq2seq_pose.recording.check_topic_frame` first). NaN or inf
     ticks or stamps, values that are not real numbers (text, booleans,
     complex numbers, datetimes: stamps are seconds) and missing columns are
     errors naming the columns.

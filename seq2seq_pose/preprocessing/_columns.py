@@ -14,8 +14,8 @@ from sklearn.base import (
 from sklearn.utils._param_validation import InvalidParameterError, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .._validation import THESIS_FEATURES, finite_float
 from ..exceptions import RecordingError
+from ..recording import THESIS_FEATURES, finite_float
 
 
 class SelectColumns(TransformerMixin, BaseEstimator):

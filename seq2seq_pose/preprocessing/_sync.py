@@ -32,7 +32,9 @@ from sklearn.utils.validation import (
 )
 
 from .._angles import angle_difference, wrap_angle
-from .._validation import (
+from .._warnings import external_stacklevel
+from ..exceptions import DataWarning, RecordingError
+from ..recording import (
     QUAT_FIELDS,
     STAMP,
     check_recording,
@@ -41,8 +43,6 @@ from .._validation import (
     is_range_field,
     laser_geometry,
 )
-from .._warnings import external_stacklevel
-from ..exceptions import DataWarning, RecordingError
 
 METHODS = ("next", "previous", "nearest", "linear")
 

@@ -34,6 +34,12 @@ The constructors (:func:`laser_frame`, :func:`odom_frame`,
 :func:`planar_odom_frame`, :func:`pose_frame`, :func:`encoder_frame`) build
 the frames of each message layout from plain arrays; the readers, the
 simulator and the tests build frames through them.
+
+The poses of a topic are read in one place: :func:`topic_poses` (a topic
+frame), :func:`synced_poses` (a topic in a synchronized frame) and
+:func:`yaw_of` (yaw or quaternion); :func:`poses_at` interpolates them at
+other stamps and :func:`motion_between` gives the body-frame motion between
+two stamps.
 """
 
 from __future__ import annotations
@@ -44,9 +50,37 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 import pandas as pd
 
-from ._angles import yaw_to_quat
+from . import geometry
+from ._angles import quat_to_yaw, yaw_to_quat
 from ._warnings import warn
 from .exceptions import DataWarning, ReaderError, RecordingError
+
+__all__ = [
+    "ENCODER_FIELDS",
+    "GROUND_TRUTH_FIELDS",
+    "LASER_ATTRS",
+    "LASER_PREFIX",
+    "ODOM_FIELDS",
+    "QUAT_FIELDS",
+    "STAMP",
+    "THESIS_FEATURES",
+    "check_recording",
+    "check_topic_frame",
+    "column",
+    "encoder_frame",
+    "laser_frame",
+    "motion_between",
+    "odom_frame",
+    "planar_odom_frame",
+    "pose_frame",
+    "poses_at",
+    "range_field",
+    "split_column",
+    "synced_poses",
+    "topic_columns",
+    "topic_poses",
+    "yaw_of",
+]
 
 STAMP = "stamp"
 ODOM_FIELDS = ("x", "y", "qx", "qy", "qz", "qw", "vx", "vy", "wz")
@@ -440,3 +474,173 @@ def frame_layout(frame: pd.DataFrame) -> str | None:
         if sorted(fields) == sorted(expected):
             return layout
     return None
+
+
+# --------------------------------------------------------------------------
+# the poses of a topic
+# --------------------------------------------------------------------------
+def yaw_of(frame: pd.DataFrame, topic: str | None = None) -> np.ndarray | None:
+    """Yaw (radians) of a topic: its ``yaw`` column, else its quaternion's.
+
+    ``topic`` None reads a topic frame (``yaw`` or ``qx, qy, qz, qw``);
+    a topic name reads a synchronized frame (``"{topic}.yaw"`` or
+    ``"{topic}.qx"`` ...). None when the frame has neither, so that the
+    caller can say what it needed. The yaw is not wrapped: a ``yaw`` column
+    is returned as it is, a quaternion's yaw lies in (-pi, pi].
+
+    Examples
+    --------
+    >>> odom = pd.DataFrame({"qx": [0.0], "qy": [0.0], "qz": [1.0], "qw": [0.0]})
+    >>> yaw_of(odom).round(4).tolist(), yaw_of(odom, "odom")
+    ([3.1416], None)
+    """
+    name = (lambda field: field) if topic is None else (lambda f: column(topic, f))
+    if name("yaw") in frame.columns:
+        return frame[name("yaw")].to_numpy(np.float64)
+    quat = [name(q) for q in QUAT_FIELDS]
+    if all(q in frame.columns for q in quat):
+        return quat_to_yaw(*(frame[q].to_numpy(np.float64) for q in quat))
+    return None
+
+
+def topic_poses(frame, what: str = "poses") -> pd.DataFrame:
+    """The planar poses ``stamp, x, y, yaw`` of a topic frame.
+
+    Accepts what the toolkit produces and reads: a pose frame (``stamp, x, y,
+    yaw``, e.g. a ground-truth or ``PoseStamped`` topic, ``predict`` output,
+    :func:`~seq2seq_pose.io.read_tum`) or an ``Odometry`` frame (``x, y`` and
+    the quaternion ``qx, qy, qz, qw``): yaw comes from the quaternion (thesis
+    eq. 3.1). Other columns are dropped.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        With ``stamp, x, y`` and ``yaw`` or ``qx, qy, qz, qw``.
+    what : str, default="poses"
+        The topic or file, for error messages.
+
+    Returns
+    -------
+    poses : pandas.DataFrame
+        Float64 ``stamp, x, y, yaw`` (yaw wrapped into (-pi, pi]), stamps
+        strictly increasing (the stamp policy of :func:`check_topic_frame`).
+
+    Raises
+    ------
+    RecordingError
+        No ``stamp``, ``x`` or ``y``; neither ``yaw`` nor a full quaternion;
+        non-finite poses.
+
+    Examples
+    --------
+    >>> odom = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0], "y": 0.0,
+    ...                      "qx": 0.0, "qy": 0.0, "qz": [0.0, 1.0],
+    ...                      "qw": [1.0, 0.0]})
+    >>> topic_poses(odom, "odom").round(4)
+       stamp    x    y     yaw
+    0    0.0  0.0  0.0  0.0000
+    1    1.0  1.0  0.0  3.1416
+    """
+    frame = check_topic_frame(frame, what)
+    require_columns(frame, ["x", "y"], what)
+    yaw = yaw_of(frame)
+    if yaw is None:
+        raise RecordingError(f"{what}: needs a 'yaw' column or qx, qy, qz, qw")
+    poses = np.column_stack([frame[["x", "y"]].to_numpy(np.float64), yaw])
+    bad = ~np.isfinite(poses).all(axis=1)
+    if bad.any():
+        raise RecordingError(
+            f"{what}: {int(bad.sum())} non-finite pose(s), first at row "
+            f"{int(np.flatnonzero(bad)[0])}"
+        )
+    poses[:, 2] = geometry.wrap_angle(poses[:, 2])
+    return pose_frame(frame[STAMP].to_numpy(np.float64), poses)
+
+
+def synced_poses(X: pd.DataFrame, topic: str = "odom", what: str = "") -> np.ndarray:
+    """``(n, 3)`` poses ``x, y, yaw`` (radians) of ``topic`` in a synchronized frame.
+
+    Reads ``{topic}.x``, ``{topic}.y`` and ``{topic}.yaw`` or the quaternion
+    ``{topic}.qx`` ... ``qw``; ``what`` (default: the topic) starts the
+    error messages.
+
+    Raises
+    ------
+    RecordingError
+        Missing columns or non-finite poses.
+
+    Examples
+    --------
+    >>> X = pd.DataFrame({"odom.x": [0.0, 1.0], "odom.y": [0.0, 0.0],
+    ...                   "odom.qx": 0.0, "odom.qy": 0.0,
+    ...                   "odom.qz": [0.0, 1.0], "odom.qw": [1.0, 0.0]})
+    >>> synced_poses(X).round(4).tolist()
+    [[0.0, 0.0, 0.0], [1.0, 0.0, 3.1416]]
+    """
+    what = what or f"odometry topic {topic!r}"
+    xy = [column(topic, "x"), column(topic, "y")]
+    require_columns(X, xy, what)
+    yaw = yaw_of(X, topic)
+    if yaw is None:
+        quat = [column(topic, q) for q in QUAT_FIELDS]
+        raise RecordingError(
+            f"{what}: needs a '{topic}.yaw' column or the quaternion {quat} in "
+            "the synchronized frame"
+        )
+    poses = np.column_stack([X[xy].to_numpy(np.float64), yaw])
+    bad = ~np.isfinite(poses).all(axis=1)
+    if bad.any():
+        raise RecordingError(
+            f"{what}: {int(bad.sum())} non-finite pose(s) in the synchronized "
+            f"frame, first at row {int(np.flatnonzero(bad)[0])}"
+        )
+    return poses
+
+
+def poses_at(poses: pd.DataFrame, stamps, *, wrap: bool = True) -> pd.DataFrame:
+    """``poses`` (``stamp, x, y, yaw``) interpolated linearly at ``stamps``.
+
+    Yaw is unwrapped before interpolating, so a turn through +-pi does not
+    pass through 0, and wrapped again unless ``wrap`` is False (for callers
+    that difference it and must keep whole turns); stamps outside the poses'
+    span get the first or last pose (held, not extrapolated).
+
+    Examples
+    --------
+    >>> poses = pose_frame([0.0, 1.0], [[0.0, 0.0, 3.0], [1.0, 0.0, -3.0]])
+    >>> poses_at(poses, [0.5, 2.0]).round(4).to_numpy().tolist()
+    [[0.5, 0.5, 0.0, 3.1416], [2.0, 1.0, 0.0, -3.0]]
+    """
+    stamps = np.asarray(stamps, np.float64)
+    t = poses[STAMP].to_numpy(np.float64)
+    yaw_at = np.interp(stamps, t, np.unwrap(poses["yaw"].to_numpy(np.float64)))
+    return pd.DataFrame(
+        {
+            STAMP: stamps,
+            "x": np.interp(stamps, t, poses["x"].to_numpy(np.float64)),
+            "y": np.interp(stamps, t, poses["y"].to_numpy(np.float64)),
+            "yaw": geometry.wrap_angle(yaw_at) if wrap else yaw_at,
+        }
+    )
+
+
+def motion_between(frame: pd.DataFrame, t0: float, t1: float) -> np.ndarray:
+    """Body-frame motion ``(dx, dy, dyaw)`` of a topic from ``t0`` to ``t1``.
+
+    The topic (``stamp, x, y`` and ``yaw`` or a quaternion, see
+    :func:`topic_poses`) is interpolated linearly, yaw unwrapped, and held at
+    its ends.
+
+    Examples
+    --------
+    >>> odom = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0], "y": 0.0,
+    ...                      "yaw": [0.0, 0.0]})
+    >>> motion_between(odom, 0.0, 0.5).tolist()
+    [0.5, 0.0, 0.0]
+    """
+    poses = topic_poses(frame, "odometry")
+    stamps = poses[STAMP].to_numpy(np.float64)
+    values = poses[["x", "y", "yaw"]].to_numpy(np.float64, copy=True)
+    values[:, 2] = np.unwrap(values[:, 2])
+    at = np.column_stack([np.interp([t0, t1], stamps, v) for v in values.T])
+    return geometry.relative(at[0], at[1])
