@@ -9,7 +9,7 @@ import pytest
 from conftest import make_toy_recording
 
 from seq2seq_pose import DataWarning, ReaderError, RecordingError
-from seq2seq_pose.io import _bag, read_bag, read_recording, write_bag
+from seq2seq_pose.io import _bag, _bag_write, read_bag, read_recording, write_bag
 from seq2seq_pose.recording import ODOM_FIELDS, range_field
 
 INTEL_BAG = files("seq2seq_pose.datasets") / "data" / "intel" / "intel.orig.bag"
@@ -176,7 +176,7 @@ def test_failed_write_leaves_nothing(tmp_path, toy, monkeypatch):
     def broken(*args):
         raise OSError("disk full")
 
-    monkeypatch.setattr(_bag, "_write", broken)
+    monkeypatch.setattr(_bag_write, "_write", broken)
     with pytest.raises(OSError, match="disk full"):
         write_bag(toy, tmp_path / "run.bag")
     assert list(tmp_path.iterdir()) == []

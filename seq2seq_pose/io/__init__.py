@@ -15,7 +15,7 @@ __getattr__, __dir__, __all__ = attach(
     __name__,
     {
         "read_bag": "._bag",
-        "write_bag": "._bag",
+        "write_bag": "._bag_write",
         "read_topic_csv": "._csv",
         "read_carmen": "._carmen",
         "read_relations": "._relations",
