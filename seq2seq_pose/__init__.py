@@ -18,10 +18,16 @@ from ._version import __version__
 from .exceptions import (
     ConfigError,
     DataWarning,
+    ParameterError,
     ReaderError,
     RecordingError,
     Seq2SeqPoseError,
 )
+
+# The presets of make_model and ``seq2seq-pose fit --preset``, the recommended
+# one first; defined here, where the command line reads it without importing
+# the estimators.
+PRESETS = ("best", "thesis")
 
 __getattr__, __dir__, __all__ = attach(
     __name__,
@@ -59,13 +65,16 @@ __getattr__, __dir__, __all__ = attach(
         "odometry",
         "pipelines",
         "preprocessing",
+        "base",
         "recording",
         "scan_matching",
     ),
     eager=(
         "__version__",
+        "PRESETS",
         "ConfigError",
         "DataWarning",
+        "ParameterError",
         "ReaderError",
         "RecordingError",
         "Seq2SeqPoseError",

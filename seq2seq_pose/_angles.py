@@ -15,8 +15,11 @@ import numpy as np
 
 from .geometry import angle_difference, wrap_angle
 
+_PERIODS = {None: np.nan, "radians": 2 * np.pi, "degrees": 360.0}
+
 __all__ = [
     "angle_difference",
+    "angle_periods",
     "quat_to_yaw",
     "wrap_angle",
     "yaw_for_network",
@@ -81,3 +84,33 @@ def yaw_from_network(yaw_degrees):
     True
     """
     return np.radians(yaw_degrees)
+
+
+def angle_periods(angular, n_columns: int) -> np.ndarray:
+    """Period per column (NaN for linear columns) from ``angular``: None,
+    ``"radians"`` or ``"degrees"``, for all columns or one per column.
+
+    Examples
+    --------
+    >>> angle_periods([None, "degrees"], 2).tolist()
+    [nan, 360.0]
+    """
+    if angular is None or isinstance(angular, str):
+        if angular not in _PERIODS:
+            raise ValueError(
+                "angular must be None, 'radians', 'degrees' or one of those per "
+                f"column, got {angular!r}"
+            )
+        return np.full(n_columns, _PERIODS[angular])
+    angular = list(angular)
+    if len(angular) != n_columns:
+        raise ValueError(
+            f"angular has {len(angular)} entries but the signal has {n_columns} "
+            "column(s); give one of None, 'radians', 'degrees' per column"
+        )
+    bad = [a for a in angular if a not in _PERIODS]
+    if bad:
+        raise ValueError(
+            f"angular entries must be None, 'radians' or 'degrees', got {bad}"
+        )
+    return np.array([_PERIODS[a] for a in angular])

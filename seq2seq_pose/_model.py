@@ -141,7 +141,7 @@ class PoseModel(BaseEstimator):
         self.inputs = inputs
 
     def _sync(self, topics):
-        from .preprocessing._sync import SyncTopics
+        from .preprocessing import SyncTopics
 
         sync = SyncTopics() if self.sync is None else clone(self.sync)
         return sync.set_params(topics=list(topics))
@@ -154,7 +154,7 @@ class PoseModel(BaseEstimator):
         """
         rec = check_recording(recording)
         if self.ground_truth == "encoders":
-            from .odometry._kinematics import MecanumOdometry
+            from .odometry import MecanumOdometry
 
             if "encoders" not in rec:
                 raise RecordingError(

@@ -14,8 +14,10 @@ import math
 import numpy as np
 from sklearn.base import clone
 
+from . import PRESETS
 from ._model import PoseModel
-from .exceptions import ConfigError, RecordingError
+from .base import set_random_state
+from .exceptions import ParameterError, RecordingError
 from .preprocessing import SyncTopics
 from .recording import (
     GROUND_TRUTH_FIELDS,
@@ -27,7 +29,6 @@ from .recording import (
 
 __all__ = ["PRESETS", "make_model"]
 
-PRESETS = ("thesis", "best")
 # The thesis keeps 138 of 689 front beams and 52 of 513 rear ones: about a
 # tenth to a fifth of a laser; other lasers are decimated to ~100 beams.
 _THESIS_BEAMS = 100
@@ -81,20 +82,14 @@ def _ground_truth(rec: dict, ground_truth, preset: str) -> str:
     )
 
 
-def make_model(recording, preset="thesis", *, ground_truth=None, random_state=None):
+def make_model(recording, preset="best", *, ground_truth=None, random_state=None):
     """An unfitted :class:`~seq2seq_pose.PoseModel` for ``recording``'s robot.
 
     Parameters
     ----------
     recording : dict of str to pandas.DataFrame
         The recording the model will be fitted on (it is only read here).
-    preset : {"thesis", "best"}, default="thesis"
-        - ``"thesis"``: the faithful method — the orientation LSTM and the
-          position seq2seq network with their median/slope filters, on the
-          thesis input vector (every laser decimated to about 100 beams, the
-          odometry pose and velocities, and the stamp, thesis eq. 3.6), synchronized
-          onto the slowest laser; the position words cover the ground
-          truth's extent.
+    preset : {"best", "thesis"}, default="best"
         - ``"best"``: the recommended configuration, a
           :class:`~seq2seq_pose.localization.PoseTracker` on the laser with
           most beams and the odometry, which chooses by time-series
@@ -104,13 +99,20 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
           (``model.selected_`` says which). Its poses are integrated
           from the first ground-truth pose of the predicted recording. A
           recording without a laser gets the odometry or its calibration.
+        - ``"thesis"``: the faithful method — the orientation LSTM and the
+          position seq2seq network with their median/slope filters, on the
+          thesis input vector (every laser decimated to about 100 beams, the
+          odometry pose and velocities, and the stamp, thesis eq. 3.6), synchronized
+          onto the slowest laser; the position words cover the ground
+          truth's extent.
     ground_truth : str or None, default=None
         Topic of the training targets (``x, y, yaw``), or ``"encoders"``; None
         is, for ``"thesis"``, ``encoders`` if the recording has them (the
         thesis's targets), else ``ground_truth``; for ``"best"``,
         ``ground_truth``.
     random_state : int or None, default=None
-        Seed of the networks (``"thesis"``).
+        Seed of every random part of the model, nested ones too (the networks
+        of ``"thesis"``), through :func:`~seq2seq_pose.base.set_random_state`.
 
     Returns
     -------
@@ -130,7 +132,7 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
     ['stamp', 'x', 'y', 'yaw']
     """
     if preset not in PRESETS:
-        raise ConfigError(
+        raise ParameterError(
             f"make_model: preset must be one of {PRESETS}; got {preset!r}"
         )
     rec = check_recording(recording)
@@ -144,8 +146,10 @@ def make_model(recording, preset="thesis", *, ground_truth=None, random_state=No
     truth = _ground_truth(rec, ground_truth, preset)
     odom = _odometry(rec, exclude={truth, "encoders", *lasers})
     if preset == "best":
-        return _best(rec, lasers[0] if lasers else None, odom, truth)
-    return _thesis(rec, lasers, odom, truth, random_state)
+        model = _best(rec, lasers[0] if lasers else None, odom, truth)
+    else:
+        model = _thesis(rec, lasers, odom, truth)
+    return set_random_state(model, random_state)
 
 
 def _best(rec, laser, odom, truth) -> PoseModel:
@@ -195,7 +199,7 @@ def _extent(rec, truth) -> float:
     return float(np.nanmax(np.abs(values))) if values.size else 0.0
 
 
-def _thesis(rec, lasers, odom, truth, random_state) -> PoseModel:
+def _thesis(rec, lasers, odom, truth) -> PoseModel:
     from .pipelines import (
         make_orientation_pipeline,
         make_position_pipeline,
@@ -235,14 +239,11 @@ def _thesis(rec, lasers, odom, truth, random_state) -> PoseModel:
                 999, int(math.ceil(1.2 * 100 * _extent(rec, truth)))
             )
         }
-    seed = (
-        {} if random_state is None else {"model__estimator__random_state": random_state}
-    )
     slowest = min(lasers, key=lambda t: len(rec[t]))
     return PoseModel(
         sync=SyncTopics(reference=slowest),
-        orientation=make_orientation_pipeline(**common, **seed),
-        position=make_position_pipeline(**(common | order), **clip, **seed),
+        orientation=make_orientation_pipeline(**common),
+        position=make_position_pipeline(**(common | order), **clip),
         ground_truth=truth,
         inputs=[*lasers, odom],
     )

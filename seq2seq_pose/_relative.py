@@ -14,10 +14,9 @@ from sklearn.base import (
 from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
-from ._angles import wrap_angle, yaw_for_network
+from ._angles import angle_periods, wrap_angle, yaw_for_network
 from ._structure import predict_stages, row_context
 from .exceptions import RecordingError
-from .filters._median_slope import _periods
 from .recording import split_column, yaw_of
 
 
@@ -91,12 +90,12 @@ class OdometryRelative(MetaEstimatorMixin, RegressorMixin, BaseEstimator):
                 raise RecordingError(
                     f"OdometryRelative: no column {name!r} in X (base={self.base})"
                 )
-            degrees = _periods(self.angular, len(self.base))[len(columns)] == 360
+            degrees = angle_periods(self.angular, len(self.base))[len(columns)] == 360
             columns.append(yaw_for_network(yaw) if degrees else yaw)
         return np.column_stack(columns)
 
     def _wrap(self, values: np.ndarray) -> np.ndarray:
-        periods = _periods(self.angular, values.shape[1])
+        periods = angle_periods(self.angular, values.shape[1])
         out = values.copy()
         for i, period in enumerate(periods):
             if np.isfinite(period):

@@ -58,9 +58,10 @@ from pathlib import Path
 
 from ._model import PoseModel
 from .exceptions import ConfigError
-from .odometry._kinematics import MecanumOdometry
+from .odometry import MecanumOdometry
+from .preprocessing import SyncTopics
 from .preprocessing._lidar import THESIS_STEPS
-from .preprocessing._sync import METHODS, SyncTopics
+from .preprocessing._sync import METHODS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -223,3 +224,58 @@ def load_config(path) -> dict:
     except ConfigError as exc:  # "config: ..." -> "config: <path>: ..."
         message = str(exc).removeprefix("config: ")
         raise ConfigError(f"config: {path}: {message}") from None
+
+
+def model_from_config(config: dict) -> PoseModel:
+    """The unfitted :class:`~seq2seq_pose.PoseModel` a checked configuration
+    describes (see :func:`parse_config`).
+
+    Raises
+    ------
+    ConfigError
+        A parameter of a section that its estimator refuses, named with the
+        section.
+
+    Examples
+    --------
+    >>> model = model_from_config(parse_config({"sync": {"reference": "scan"}}))
+    >>> model.sync.reference, model.ground_truth
+    ('scan', 'encoders')
+    """
+    from .pipelines import (
+        make_orientation_pipeline,
+        make_pose_pipeline,
+        make_position_pipeline,
+    )
+
+    steps = {"decimate__steps": config["decimate"]["steps"]}
+    pipelines = {}
+    factories = {
+        "orientation": make_orientation_pipeline,
+        "position": make_position_pipeline,
+    }
+    if config["pose"] is not None:
+        factories = {"pose": make_pose_pipeline}  # its keys include relative
+    for name, factory in factories.items():
+        try:
+            pipelines[name] = factory(**steps, **config[name])
+        except ValueError as exc:  # sklearn: "Invalid parameter ..."
+            raise ConfigError(f"config: [{name}] {exc}") from None
+    try:
+        kinematics = MecanumOdometry(**config["kinematics"])
+    except TypeError as exc:
+        raise ConfigError(f"config: [kinematics] {exc}") from None
+    inputs = list(config["topics"]) or None
+    if inputs:
+        inputs = [
+            t for t in inputs if t not in ("encoders", config["ground_truth"]["source"])
+        ]
+    return PoseModel(
+        sync=SyncTopics(**config["sync"]),
+        orientation=pipelines.get("orientation"),
+        position=pipelines.get("position"),
+        pose=pipelines.get("pose"),
+        ground_truth=config["ground_truth"]["source"],
+        kinematics=kinematics,
+        inputs=inputs,
+    )

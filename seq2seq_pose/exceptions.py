@@ -28,6 +28,13 @@ class ConfigError(Seq2SeqPoseError, ValueError):
     """A configuration file or command-line option is invalid."""
 
 
+class ParameterError(ConfigError):
+    """A parameter of an estimator or function has the wrong type or value,
+    where scikit-learn's parameter validation does not say so itself (network
+    sizes too large to allocate, a device that is missing, an unknown preset
+    or dataset). A :class:`ConfigError` for code that caught those as one."""
+
+
 class DataWarning(UserWarning):
     """Data was repaired or altered on the way: stamps sorted or de-duplicated,
     values clipped, rows dropped. The message says what and how many."""

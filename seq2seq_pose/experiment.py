@@ -18,12 +18,12 @@ import pandas as pd
 from . import metrics
 from ._model import PoseModel
 from ._relative import OdometryRelative
-from .datasets._intel import intel_model_settings
-from .exceptions import ConfigError
+from .datasets import intel_model_settings
+from .exceptions import ParameterError
 from .geometry import increments, integrate
 from .metrics import poses_at
 from .pipelines import network_prefixes, predict_stages
-from .preprocessing._sync import SyncTopics
+from .preprocessing import SyncTopics
 from .recording import QUAT_FIELDS, STAMP, column, yaw_of
 
 # The report and the pipeline helpers moved to the rooms of what they serve;
@@ -44,10 +44,8 @@ __all__ = [
     "run_optiodom",
 ]
 
-# Thesis section 4.2 and 4.3.1: RMSE after median and slope filtering, and the
-# training times on the thesis machine.
+# Thesis section 4.2 and 4.3.1: RMSE after median and slope filtering.
 THESIS_RMSE = {"x": 0.31688, "y": 0.28260}
-THESIS_TRAINING_HOURS = {"orientation": 1.0, "position": 2.5}
 DATASETS = ("sim", "intel", "optiodom")
 STAGES = ("raw", "median", "filtered")
 # What --fast changes (see run_experiment): run lengths (s) and epochs. They
@@ -232,7 +230,9 @@ def _thesis_model(dataset: str, fast: bool) -> PoseModel:
             ground_truth=settings["ground_truth"],
             inputs=settings["inputs"],
         )
-    raise ConfigError(f"dataset must be one of {', '.join(DATASETS)}, got {dataset!r}")
+    raise ParameterError(
+        f"dataset must be one of {', '.join(DATASETS)}, got {dataset!r}"
+    )
 
 
 def odometry_baseline(X: pd.DataFrame, start) -> np.ndarray | None:
@@ -381,7 +381,7 @@ def run_experiment(
     if dataset == "optiodom":
         return run_optiodom()
     if dataset not in DATASETS:
-        raise ConfigError(
+        raise ParameterError(
             f"dataset must be one of {', '.join(DATASETS)}, got {dataset!r}"
         )
     timings = {}
@@ -447,8 +447,7 @@ def run_optiodom():
         ``table`` has one row per held-out run and the mean.
     """
     from .datasets import load_optiodom_square
-    from .odometry._calibration import calibrate_odometry
-    from .odometry._kinematics import MecanumOdometry
+    from .odometry import MecanumOdometry, calibrate_odometry
 
     start = time.perf_counter()
     data = load_optiodom_square()

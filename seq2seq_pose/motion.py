@@ -26,8 +26,8 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from . import geometry
+from .base import FrameTransformerMixin
 from .exceptions import RecordingError
-from .preprocessing._base import FrameTransformerMixin
 from .recording import LASER_PREFIX, column, laser_topics
 from .scan_matching import INCREMENT_FIELDS, _beams, odometry_poses
 

@@ -57,14 +57,16 @@ from sklearn.preprocessing import StandardScaler
 from ._angles import yaw_for_network
 from ._relative import OdometryRelative
 from ._structure import predict_stages, row_context
-from .exceptions import ConfigError, RecordingError
-from .filters._median_slope import MedianSlopeFilter
-from .nn._orientation import LSTMOrientationRegressor
-from .nn._position import Seq2SeqPositionTranslator
-from .preprocessing._columns import SelectColumns, WeightColumns
-from .preprocessing._lidar import LidarDecimator
-from .preprocessing._quaternion import QuatToYaw
-from .preprocessing._tokenizer import CmTokenizer
+from .exceptions import ParameterError, RecordingError
+from .filters import MedianSlopeFilter
+from .nn import LSTMOrientationRegressor, Seq2SeqPositionTranslator
+from .preprocessing import (
+    CmTokenizer,
+    LidarDecimator,
+    QuatToYaw,
+    SelectColumns,
+    WeightColumns,
+)
 from .recording import LASER_PREFIX, column, require_columns
 
 __all__ = [
@@ -434,7 +436,7 @@ def make_motion_pipeline(network="lstm", **params) -> Pipeline:
             ),
         ]
     else:
-        raise ConfigError(
+        raise ParameterError(
             f"make_motion_pipeline: network must be 'lstm' or 'seq2seq'; got "
             f"{network!r}"
         )

@@ -150,3 +150,76 @@ def plot_trajectory(xy_true, trajectories: Mapping[str, np.ndarray], room=None):
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
+
+
+def plot_trajectories(est, odom=None, truth=None, *, title: str = "trajectories"):
+    """Estimated poses, optionally the odometry and the ground truth, in xy.
+
+    Each trajectory is SE(2)-aligned on the ground truth (or, without one,
+    the odometry on the estimate), so that trajectories in other frames
+    overlay; the title says which was aligned on which, after ``title``
+    (e.g. the recording's name and the score).
+
+    Parameters
+    ----------
+    est : pandas.DataFrame
+        ``stamp, x, y, yaw`` of the estimate.
+    odom, truth : pandas.DataFrame or None, default=None
+        The same layout; the reference is interpolated at the others' stamps.
+    title : str, default="trajectories"
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> est = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0], "y": 0.0,
+    ...                     "yaw": 0.0})
+    >>> plot_trajectories(est, truth=est, title="run").axes[0].get_title()
+    'run (SE(2)-aligned on the ground truth)'
+    """
+    from .metrics import align_se2
+    from .recording import poses_at
+
+    plt = _pyplot()
+    ref = truth if truth is not None else est
+    fig, ax = plt.subplots(figsize=(7, 6))
+    if truth is not None:
+        ax.plot(truth["x"], truth["y"], "k-", lw=1.2, label="ground truth")
+        title += " (SE(2)-aligned on the ground truth)"
+    for frame, label, style in ((est, "estimate", "C0-"), (odom, "odometry", "C1--")):
+        if frame is None:
+            continue
+        xy = frame[["x", "y"]].to_numpy()
+        if frame is not ref:
+            target = poses_at(ref, frame["stamp"].to_numpy())[["x", "y"]]
+            xy = align_se2(xy, target.to_numpy()).aligned
+        ax.plot(xy[:, 0], xy[:, 1], style, lw=1.0, label=label)
+    if truth is None and odom is not None:
+        title += " (odometry SE(2)-aligned on the estimate)"
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig, path, *, dpi: int = 120, overwrite: bool = True) -> None:
+    """Write ``fig`` as a PNG, atomically, and close it.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "f.png"
+    >>> save_figure(plot_error([0.0, 1.0], {"x": [0.1, 0.2]}), path)
+    >>> path.read_bytes()[:4]
+    b'\\x89PNG'
+    """
+    from ._atomic import atomic_write
+
+    plt = _pyplot()
+    try:
+        with atomic_write(path, "wb", overwrite=overwrite) as fh:
+            fig.savefig(fh, format="png", dpi=dpi)
+    finally:
+        plt.close(fig)

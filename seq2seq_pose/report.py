@@ -21,7 +21,10 @@ from ._warnings import constant_message
 
 __all__ = [
     "constant_warnings",
+    "format_relation_figures",
     "format_table",
+    "format_truth_figures",
+    "headline",
     "results_rows",
     "smoke_test_note",
     "write_report",
@@ -64,6 +67,105 @@ def format_table(table: pd.DataFrame, digits: int = 3) -> str:
         for row in table.itertuples(index=False)
     ]
     return "\n".join([header, rule, *body])
+
+
+def format_relation_figures(rows: list[dict], total: int, tolerance: float) -> str:
+    """The relation errors of :func:`~seq2seq_pose.metrics.relation_figures`
+    (one column per row: the estimate, the odometry ...) as a count line and
+    a Markdown table.
+
+    Examples
+    --------
+    >>> row = {"label": "estimate", "count": 1, "n_skipped": 0,
+    ...        "translation_mean_m": 0.2, "translation_std_m": 0.0,
+    ...        "rotation_mean_deg": 1.0, "rotation_std_deg": 0.0,
+    ...        "translation_sq_mean_m2": 0.04, "translation_sq_std_m2": 0.0,
+    ...        "rotation_sq_mean_deg2": 1.0, "rotation_sq_std_deg2": 0.0}
+    >>> print(format_relation_figures([row], 1, 0.001).splitlines()[0])
+    relations scored: 1 of 1 (0 without a pose within 0.001 s of a stamp, left out)
+    """
+    first = rows[0]
+    lines = [
+        f"relations scored: {first['count']} of {total} "
+        f"({first['n_skipped']} without a pose within {tolerance:g} s of a stamp, "
+        "left out)"
+    ]
+    table = pd.DataFrame(
+        {
+            "metric": [
+                "translational error (m)",
+                "rotational error (deg)",
+                "squared translational error (m^2)",
+                "squared rotational error (deg^2)",
+            ],
+            **{
+                r["label"]: [
+                    f"{r['translation_mean_m']:.3f} ± {r['translation_std_m']:.3f}",
+                    f"{r['rotation_mean_deg']:.2f} ± {r['rotation_std_deg']:.2f}",
+                    f"{r['translation_sq_mean_m2']:.3f} ± "
+                    f"{r['translation_sq_std_m2']:.3f}",
+                    f"{r['rotation_sq_mean_deg2']:.2f} ± "
+                    f"{r['rotation_sq_std_deg2']:.2f}",
+                ]
+                for r in rows
+            },
+        }
+    )
+    lines.append(format_table(table))
+    return "\n".join(lines)
+
+
+def format_truth_figures(rows: list[dict]) -> str:
+    """The errors of :func:`~seq2seq_pose.metrics.truth_figures` (one column
+    per row) as a count line and a Markdown table.
+
+    Examples
+    --------
+    >>> row = {"label": "estimate", "count": 2, "ate_rmse_m": 0.1,
+    ...        "x_rmse_m": 0.1, "y_rmse_m": 0.0, "yaw_rmse_deg": 1.0,
+    ...        "aligned": True}
+    >>> print(format_truth_figures([row]).splitlines()[0])
+    poses compared with the ground truth: 2, each SE(2)-aligned on it (--align)
+    """
+    first = rows[0]
+    names = [
+        ("ATE RMSE (m)", "ate_rmse_m"),
+        ("x RMSE (m)", "x_rmse_m"),
+        ("y RMSE (m)", "y_rmse_m"),
+        ("yaw RMSE (deg)", "yaw_rmse_deg"),
+    ]
+    table = pd.DataFrame(
+        {
+            "metric": [n for n, _ in names],
+            **{r["label"]: [f"{r[k]:.3f}" for _, k in names] for r in rows},
+        }
+    )
+    how = (
+        ", each SE(2)-aligned on it (--align)"
+        if first["aligned"]
+        else (" (not aligned: poses in another frame need --align)")
+    )
+    return f"poses compared with the ground truth: {first['count']}{how}\n" + (
+        format_table(table)
+    )
+
+
+def headline(result: dict) -> str:
+    """The first figure of an evaluation result (``seq2seq-pose evaluate
+    --json``): the estimate's ATE RMSE, else its relation error; for titles.
+
+    Examples
+    --------
+    >>> headline({"ground_truth": {"estimate": {"ate_rmse_m": 0.1234}}})
+    'ATE RMSE 0.123 m'
+    """
+    if "ground_truth" in result:
+        return f"ATE RMSE {result['ground_truth']['estimate']['ate_rmse_m']:.3f} m"
+    relations = result["relations"]["estimate"]
+    return (
+        f"relation error {relations['translation_mean_m']:.3f} m, "
+        f"{relations['rotation_mean_deg']:.2f} deg"
+    )
 
 
 def smoke_test_note(result) -> str | None:

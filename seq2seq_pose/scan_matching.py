@@ -39,8 +39,8 @@ from sklearn.utils.validation import check_is_fitted
 from . import geometry
 from ._angles import quat_to_yaw
 from ._compat import NewParametersLoadAsDefaults
+from .base import FrameTransformerMixin
 from .exceptions import ConfigError, RecordingError
-from .preprocessing._base import FrameTransformerMixin
 from .recording import (
     QUAT_FIELDS,
     STAMP,

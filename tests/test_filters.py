@@ -11,7 +11,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from seq2seq_pose import MedianSlopeFilter
-from seq2seq_pose.filters._median_slope import (
+from seq2seq_pose.filters import (
     median_slope_filter,
     rolling_median,
     slope_filter,

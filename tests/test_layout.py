@@ -113,6 +113,7 @@ LAYERS = (
     {"geometry", "_angles"},
     {
         "exceptions",
+        "base",
         "recording",
         "_robot",
         "_structure",

@@ -318,7 +318,7 @@ def test_make_model_best_without_ground_truth_warns_and_uses_odometry(run):
 
 
 def test_make_model_thesis_configures_itself_from_the_recording(run):
-    thesis = make_model(run)  # the thesis robot: the thesis defaults
+    thesis = make_model(run, preset="thesis")  # the thesis robot's defaults
     assert thesis.ground_truth == "encoders"
     assert thesis.sync.reference == "scan2"
     assert thesis.orientation.get_params()["select__features"] == "thesis"
@@ -334,6 +334,15 @@ def test_make_model_thesis_configures_itself_from_the_recording(run):
     assert "stamp" in params["select__features"]  # thesis eq. 3.6
     assert params["model__estimator__target_clip"] >= 999
     assert model.inputs == ["scan", "odom"]
+
+
+def test_make_model_defaults_to_the_recommended_preset(run):
+    from seq2seq_pose import PRESETS
+
+    model = make_model(run)
+    assert PRESETS[0] == "best"
+    assert model.orientation is None and type(model.pose).__name__ == "PoseTracker"
+    assert repr(model) == repr(make_model(run, preset="best"))
 
 
 @pytest.mark.parametrize(

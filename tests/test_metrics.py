@@ -244,9 +244,36 @@ def test_relation_error_missing_stamps():
     with pytest.warns(DataWarning, match="1 of 2 relation"):
         err = relation_error(stamps, poses, rel, missing="skip")
     assert err.count == 1 and err.n_skipped == 1
-    # a stamp 2 ms off is not the same instant at the default tolerance
+    # a stamp 2 ms off is not the same instant at the default tolerance: it is
+    # interpolated between the poses around it, or, without that, missing
+    off = _relations([[0.002, 1.0, 0, 0, 0]])
+    assert relation_error(stamps, poses, off).count == 1
     with pytest.raises(ValueError, match="tolerance=0.001"):
-        relation_error(stamps, poses, _relations([[0.002, 1.0, 0, 0, 0]]))
+        relation_error(stamps, poses, off, interpolate=False)
+    # nothing left with missing='skip': no advice to pass it
+    with pytest.raises(ValueError, match="none is left to score"):
+        relation_error(stamps, poses, _relations([[3.0, 5.0, 0, 0, 0]]), missing="skip")
+
+
+def test_relation_error_on_a_frame_of_other_stamps_interpolates_it():
+    # an odometry topic at 10 Hz, relations on the stamps of a laser at 7 Hz
+    t = np.arange(0.0, 10.0, 0.1)
+    odom = pd.DataFrame(
+        {"stamp": t, "x": t, "y": 0.0, "qx": 0.0, "qy": 0.0, "qz": 0.0, "qw": 1.0}
+    )
+    scans = np.arange(0.05, 9.5, 1 / 7)
+    rel = _relations(
+        np.column_stack(
+            [scans[:-1], scans[1:], np.diff(scans), 0 * scans[1:], 0 * scans[1:]]
+        )
+    )
+    err = relation_error(odom, rel, missing="skip")
+    assert err.count == len(rel) and err.n_skipped == 0
+    assert err.trans_mean < 1e-12 and err.rot_mean == 0.0
+    # relations outside the odometry's span stay missing, and are counted
+    late = _relations([[9.95, 12.0, 2.05, 0.0, 0.0], [1.0, 2.0, 1.0, 0.0, 0.0]])
+    with pytest.warns(DataWarning, match="1 of 2 relation"):
+        assert relation_error(odom, late, missing="skip").n_skipped == 1
 
 
 def test_relation_error_input_errors():

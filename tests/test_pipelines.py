@@ -14,7 +14,7 @@ from sklearn.model_selection import (
 
 from seq2seq_pose import RecordingError, SyncTopics
 from seq2seq_pose.datasets import make_monarch_run
-from seq2seq_pose.filters._median_slope import median_slope_filter, rolling_median
+from seq2seq_pose.filters import median_slope_filter, rolling_median
 from seq2seq_pose.metrics import rmse
 from seq2seq_pose.pipelines import (
     make_orientation_pipeline,

@@ -14,19 +14,18 @@ from __future__ import annotations
 
 import functools
 import os
-import warnings
 from importlib.resources import as_file, files
 from pathlib import Path
 
-import pandas as pd
 from sklearn.utils import Bunch
 
-from ..exceptions import DataWarning, ReaderError
-from ..io._carmen import read_carmen
-from ..io._dispatch import read_recording
-from ..io._ground_truth import anchor_odometry
-from ..io._match import match_scans
-from ..io._relations import read_relations
+from ..exceptions import ReaderError
+from ..io import (
+    anchor_odometry,
+    anchors_from_corrected,
+    read_recording,
+    read_relations,
+)
 from ..recording import is_laser_frame
 
 
@@ -40,64 +39,6 @@ def _laser_key(recording: dict, scan: str, path) -> str:
         f"{path}: no laser topic {scan!r} (topics: {sorted(recording)}); "
         "name the laser with scan="
     )
-
-
-def _read_corrected(path) -> pd.DataFrame:
-    """The laser frame of a corrected log with its poses (``pose_x`` ...)."""
-    with warnings.catch_warnings():
-        # Only the FLASER lines and their poses are used (matched by ranges):
-        # the stamps and ODOM lines of corrected logs are unusable.
-        warnings.simplefilter("ignore", DataWarning)
-        log = read_carmen(path, laser_poses=True)
-    if "scan" not in log or "scan_pose" not in log:
-        raise ReaderError(f"{path}: no FLASER lines (corrected laser poses)")
-    return log["scan"], log["scan_pose"]
-
-
-def anchors_from_corrected(scan: pd.DataFrame, corrected, *, tolerance=0.01):
-    """Corrected poses at the stamps of the scans they were made from.
-
-    Parameters
-    ----------
-    scan : pandas.DataFrame
-        The recording's laser frame.
-    corrected : str or path-like
-        A corrected CARMEN log (``FLASER`` lines with the corrected poses).
-    tolerance : float, default=0.01
-        Passed to :func:`~seq2seq_pose.io.match_scans` (m).
-
-    Returns
-    -------
-    anchors : pandas.DataFrame
-        ``stamp, x, y, yaw``, one row per matched line, sorted by stamp.
-    match : ScanMatch
-        What :func:`~seq2seq_pose.io.match_scans` returned.
-
-    Raises
-    ------
-    ReaderError
-        The log cannot be read, or none of its lines matches a scan.
-    """
-    lines, poses = _read_corrected(corrected)
-    try:
-        match = match_scans(scan, lines, tolerance=tolerance)
-    except ValueError as exc:
-        raise ReaderError(f"{corrected}: {exc}") from None
-    if match.n_matched == 0:
-        raise ReaderError(
-            f"{corrected}: none of its {match.n_corrected} corrected laser lines "
-            f"matches a scan of the recording (no scan has the same ranges within "
-            f"{tolerance} m): a log of another run?"
-        )
-    ok = match.matched
-    anchors = pd.DataFrame(
-        {
-            "stamp": scan["stamp"].to_numpy()[match.rows[ok]],
-            **{c: poses[c].to_numpy()[ok] for c in ("x", "y", "yaw")},
-        }
-    ).sort_values("stamp", kind="stable", ignore_index=True)
-    anchors = anchors.loc[~anchors["stamp"].duplicated()].reset_index(drop=True)
-    return anchors, match
 
 
 def load_freiburg(

@@ -15,7 +15,8 @@ from numbers import Integral
 import numpy as np
 from sklearn.utils import Bunch
 
-from ..io._optiodom import read_optiodom, read_optiodom_metadata
+from ..io import read_optiodom
+from ..io._optiodom import read_optiodom_metadata
 
 SESSION = "080920201715"
 N_RUNS = 8

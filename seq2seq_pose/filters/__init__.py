@@ -14,12 +14,8 @@ Examples
 """
 
 from ._fusion import FusionResult, PoseFusion
-from ._median_slope import (
-    MedianSlopeFilter,
-    median_slope_filter,
-    rolling_median,
-    slope_filter,
-)
+from ._median_slope import MedianSlopeFilter
+from ._rolling import median_slope_filter, rolling_median, slope_filter
 
 __all__ = [
     "FusionResult",

@@ -129,24 +129,12 @@ def _forward(
     update_first = x0 is not None
     X, Y, T = (z[start] if x0 is None else x0).tolist()
     p00, p01, p02, p11, p12, p22 = rx, 0.0, 0.0, ry, 0.0, rt
-    cos, sin, sqrt = math.cos, math.sin, math.sqrt
+    sqrt = math.sqrt
     rows = zip(range(start, m), *cols)
     for k, dx, dy, dt, qx, qy, qt, zx, zy, zt in rows:
         if k > start:
-            # -- predict: x o u, P <- F P F' + G Q G' (G: rotation by yaw)
-            c, s = cos(T), sin(T)
-            a, b = -s * dx - c * dy, c * dx - s * dy
-            X += b
-            Y -= a
-            T = _PI - (_PI - T - dt) % _TWO_PI
-            cc, ss, cs = c * c, s * s, c * s
-            p00, p01, p02, p11, p12, p22 = (
-                p00 + 2.0 * a * p02 + a * a * p22 + cc * qx + ss * qy,
-                p01 + a * p12 + b * p02 + a * b * p22 + cs * (qx - qy),
-                p02 + a * p22,
-                p11 + 2.0 * b * p12 + b * b * p22 + ss * qx + cc * qy,
-                p12 + b * p22,
-                p22 + qt,
+            a, b, X, Y, T, p00, p01, p02, p11, p12, p22 = _predict(
+                (X, Y, T), (p00, p01, p02, p11, p12, p22), (dx, dy, dt), (qx, qy, qt)
             )
             if keep:
                 ab[0][k], ab[1][k] = a, b
@@ -171,35 +159,22 @@ def _forward(
                 jump = _agreeing_offset(run_p, (rx, ry), g2, reset_after, False)
                 if jump is not None:
                     # the run agrees on a new position: move there
-                    jx, jy = jump
-                    X, Y, w = X + jx, Y + jy, 0.0
+                    X, Y, w = X + jump[0], Y + jump[1], 0.0
                     p00, p01, p02, p11, p12 = rx, 0.0, 0.0, ry, 0.0
                     resets_p.append(k)
                     if keep:
-                        # For the smoother the jump is an input at the run's
-                        # start (a translation commutes with the motion), not
-                        # an error it would spread over the rows before it.
-                        for j in (int(row) for *_, row in run_p):
-                            xp[0][j], xp[1][j] = xp[0][j] + jx, xp[1][j] + jy
-                            if j < k:
-                                xf[0][j], xf[1][j] = xf[0][j] + jx, xf[1][j] + jy
+                        _shift_run(run_p, jump, k, xp, xf)
                     run_p.clear()
             elif run_p:
                 run_p.clear()
             if w > 0.0:
-                k00, k01 = (p00 * i00 + p01 * i01) * w, (p00 * i01 + p01 * i11) * w
-                k10, k11 = (p01 * i00 + p11 * i01) * w, (p01 * i01 + p11 * i11) * w
-                k20, k21 = (p02 * i00 + p12 * i01) * w, (p02 * i01 + p12 * i11) * w
-                X += k00 * vx + k01 * vy
-                Y += k10 * vx + k11 * vy
-                T = _PI - (_PI - T - k20 * vx - k21 * vy) % _TWO_PI
-                p00, p01, p02, p11, p12, p22 = (
-                    p00 - (k00 * p00 + k01 * p01),
-                    p01 - (k00 * p01 + k01 * p11),
-                    p02 - (k00 * p02 + k01 * p12),
-                    p11 - (k10 * p01 + k11 * p11),
-                    p12 - (k10 * p02 + k11 * p12),
-                    p22 - (k20 * p02 + k21 * p12),
+                X, Y, T, p00, p01, p02, p11, p12, p22 = _position_gain(
+                    (X, Y, T),
+                    (p00, p01, p02, p11, p12, p22),
+                    (i00, i01, i11),
+                    vx,
+                    vy,
+                    w,
                 )
         # -- yaw update (H = [0 0 1]), innovation wrapped
         if zt == zt:
@@ -223,37 +198,108 @@ def _forward(
             elif run_y:
                 run_y.clear()
             if w > 0.0:
-                k0, k1, k2 = p02 / st * w, p12 / st * w, p22 / st * w
-                X += k0 * vt
-                Y += k1 * vt
-                T = _PI - (_PI - T - k2 * vt) % _TWO_PI
-                p00, p01, p02, p11, p12, p22 = (
-                    p00 - k0 * p02,
-                    p01 - k0 * p12,
-                    p02 - k0 * p22,
-                    p11 - k1 * p12,
-                    p12 - k1 * p22,
-                    p22 - k2 * p22,
+                X, Y, T, p00, p01, p02, p11, p12, p22 = _yaw_gain(
+                    (X, Y, T), (p00, p01, p02, p11, p12, p22), st, vt, w
                 )
         xf[0][k], xf[1][k], xf[2][k] = X, Y, T
         pf[0][k], pf[1][k], pf[2][k] = p00, p01, p02
         pf[3][k], pf[4][k], pf[5][k] = p11, p12, p22
-    outlier = np.zeros((m, 2), dtype=bool)
-    outlier[out_p, 0] = True
-    outlier[out_y, 1] = True
-    reset = np.zeros((m, 2), dtype=bool)
-    reset[resets_p, 0] = True
-    reset[resets_y, 1] = True
     return _Pass(
         np.array(xf).T,
         np.array(pf).T,
         np.array(xp).T if keep else None,
         np.array(pp).T if keep else None,
         np.array(ab).T if keep else None,
-        outlier,
-        reset,
+        _flags(m, out_p, out_y),
+        _flags(m, resets_p, resets_y),
         np.column_stack([nis_p, nis_y]),
         start,
+    )
+
+
+def _predict(x, p, u, q) -> tuple:
+    """The EKF prediction ``x o u``, ``P <- F P F' + G Q G'`` (G: the rotation
+    by yaw), with the Jacobian terms ``a, b`` the smoother needs."""
+    X, Y, T = x
+    p00, p01, p02, p11, p12, p22 = p
+    dx, dy, dt = u
+    qx, qy, qt = q
+    c, s = math.cos(T), math.sin(T)
+    a, b = -s * dx - c * dy, c * dx - s * dy
+    cc, ss, cs = c * c, s * s, c * s
+    return (
+        a,
+        b,
+        X + b,
+        Y - a,
+        _PI - (_PI - T - dt) % _TWO_PI,
+        p00 + 2.0 * a * p02 + a * a * p22 + cc * qx + ss * qy,
+        p01 + a * p12 + b * p02 + a * b * p22 + cs * (qx - qy),
+        p02 + a * p22,
+        p11 + 2.0 * b * p12 + b * b * p22 + ss * qx + cc * qy,
+        p12 + b * p22,
+        p22 + qt,
+    )
+
+
+def _flags(m: int, position_rows: list, yaw_rows: list) -> np.ndarray:
+    """``(m, 2)`` booleans: the rows of the position (column 0) and of yaw."""
+    flags = np.zeros((m, 2), dtype=bool)
+    flags[position_rows, 0] = True
+    flags[yaw_rows, 1] = True
+    return flags
+
+
+def _shift_run(run, jump, k: int, xp: list, xf: list) -> None:
+    """For the smoother, a position reset is an input at the run's start (a
+    translation commutes with the motion), not an error it would spread over
+    the rows before it: shift the run's predictions (and its filtered poses
+    before ``k``) by ``jump``."""
+    jx, jy = jump
+    for j in (int(row) for *_, row in run):
+        xp[0][j], xp[1][j] = xp[0][j] + jx, xp[1][j] + jy
+        if j < k:
+            xf[0][j], xf[1][j] = xf[0][j] + jx, xf[1][j] + jy
+
+
+def _position_gain(x, p, inverse, vx: float, vy: float, w: float) -> tuple:
+    """State and covariance entries after the position update with the
+    innovation ``(vx, vy)``, its inverse covariance entries and weight ``w``."""
+    X, Y, T = x
+    p00, p01, p02, p11, p12, p22 = p
+    i00, i01, i11 = inverse
+    k00, k01 = (p00 * i00 + p01 * i01) * w, (p00 * i01 + p01 * i11) * w
+    k10, k11 = (p01 * i00 + p11 * i01) * w, (p01 * i01 + p11 * i11) * w
+    k20, k21 = (p02 * i00 + p12 * i01) * w, (p02 * i01 + p12 * i11) * w
+    return (
+        X + (k00 * vx + k01 * vy),
+        Y + (k10 * vx + k11 * vy),
+        _PI - (_PI - T - k20 * vx - k21 * vy) % _TWO_PI,
+        p00 - (k00 * p00 + k01 * p01),
+        p01 - (k00 * p01 + k01 * p11),
+        p02 - (k00 * p02 + k01 * p12),
+        p11 - (k10 * p01 + k11 * p11),
+        p12 - (k10 * p02 + k11 * p12),
+        p22 - (k20 * p02 + k21 * p12),
+    )
+
+
+def _yaw_gain(x, p, st: float, vt: float, w: float) -> tuple:
+    """State and covariance entries after the yaw update with the wrapped
+    innovation ``vt``, its variance ``st`` and weight ``w``."""
+    X, Y, T = x
+    p00, p01, p02, p11, p12, p22 = p
+    k0, k1, k2 = p02 / st * w, p12 / st * w, p22 / st * w
+    return (
+        X + k0 * vt,
+        Y + k1 * vt,
+        _PI - (_PI - T - k2 * vt) % _TWO_PI,
+        p00 - k0 * p02,
+        p01 - k0 * p12,
+        p02 - k0 * p22,
+        p11 - k1 * p12,
+        p12 - k1 * p22,
+        p22 - k2 * p22,
     )
 
 

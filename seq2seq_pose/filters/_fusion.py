@@ -1,133 +1,12 @@
 """PoseFusion: fuse network poses with wheel odometry on SE(2) (Kalman / RTS).
 
-Beyond the thesis. :class:`~seq2seq_pose.MedianSlopeFilter` smooths each
-output of the networks on its own, with windows and thresholds chosen by hand.
-:class:`PoseFusion` instead treats the networks' poses as *absolute
-measurements* of the pose and the wheel odometry as the *motion* between rows,
-and combines them with the uncertainty of each, fitted on training data: the
-result keeps the local accuracy of the odometry (smooth, no jitter) and the
-absolute accuracy of the networks (no drift).
-
-The model
----------
-State
-    The pose ``(x, y, yaw)`` in the world frame of the measurements, yaw in
-    radians, always wrapped into (-pi, pi].
-Motion
-    Row ``k`` moves the state by the odometry increment expressed in the body
-    frame, ``u_k = inverse(odom[k-1]) o odom[k]`` (so the odometry's own frame
-    and its drift do not matter, only its local motion), composed onto the
-    state: ``x_k = x_{k-1} o u_k``. An extended Kalman filter (EKF) linearizes
-    that composition (Jacobians of the SE(2) composition with respect to the
-    state and to the increment).
-Process noise
-    Zero-mean errors on the three body-frame components of ``u_k``, with the
-    standard deviation of the odometry motion model of Thrun, Burgard and Fox
-    (*Probabilistic Robotics*, 2005, sec. 5.4) per component ``j``::
-
-        std_j(k) = sqrt((A[j, 0] * d_k)**2 + (A[j, 1] * |dyaw_k|)**2 + A[j, 2]**2)
-
-    with ``d_k`` the distance travelled and ``dyaw_k`` the angle turned in the
-    row, and ``A`` = ``odometry_std`` of shape (3, 3): rows ``x`` (forward),
-    ``y`` (lateral), ``yaw``; columns *per metre travelled*, *per radian
-    turned*, *floor per row*. The noise is per row, so fit it at the rate you
-    filter at.
-Measurements
-    The network's pose, ``z_k = x_k + v_k``, with independent errors of
-    standard deviation ``measurement_std = (x, y, yaw)``. Position and yaw are
-    updated one after the other (exact for independent errors with this
-    measurement model), each with its own gate, since the thesis predicts them
-    with separate networks whose spikes are independent. Innovations of yaw are
-    wrapped, so 179 deg against -179 deg is a 2 deg innovation.
-Robustness
-    The networks' predictions have spikes (of over 1.5 m in the thesis, figs.
-    4.6-4.9). Each innovation's squared Mahalanobis distance
-    ``d2 = nu' S^-1 nu`` is compared with the ``gate_probability`` quantile
-    ``g`` of the chi-square distribution (2 degrees of freedom for the
-    position, 1 for yaw). Beyond it, with ``gating="reject"`` the measurement
-    is ignored (prediction only); with ``"huber"`` it is down-weighted, its
-    innovation covariance inflated by ``sqrt(d2 / g)`` so that it pulls no
-    harder than a measurement on the gate (the Huber M-estimator's weight);
-    with None every measurement is used as it is.
-Recovery
-    A gate alone never lets a filter recover once it is off by more than the
-    gate (its covariance grows too slowly with the motion): a robot pushed
-    aside, or a start on a spike, would be followed on odometry for ever.
-    After ``reset_after`` consecutive outliers that agree with one another,
-    the estimate moves by their median innovation (random spikes do not
-    agree, a displaced robot's measurements do). The smoother takes that
-    move as a jump at the first row of the run, not as drift to spread over
-    the rows before it.
-Missing measurements
-    Rows whose measured position (or yaw) has a NaN skip that update: the
-    odometry bridges them. Online, when the network is slower than the
-    odometry, give every odometry row and NaN where no prediction has come.
-Start
-    Each sequence (each group) starts at its first complete measurement, with
-    the measurement covariance, or at a given ``initial_pose``. Rows before
-    the start have no estimate in ``mode="filter"`` (NaN, with a
-    :class:`~seq2seq_pose.DataWarning`); ``mode="smooth"`` fills them by
-    composing the odometry backwards from the smoothed start.
-Smoother
-    ``mode="smooth"`` runs the filter, then the Rauch-Tung-Striebel (RTS)
-    backward pass, with the filter's Jacobians (the EKF-RTS smoother; yaw
-    differences wrapped): every output then uses every row, past and future,
-    so it is offline only. ``mode="filter"`` is causal: row ``k`` uses rows
-    ``0..k`` only, for online use.
-
-Fitting
--------
-:meth:`PoseFusion.fit` (:meth:`PoseFusion.fit_poses` on arrays) estimates the
-noise from training poses with their ground truth: ``measurement_std_`` as
-the robust standard deviation (1.4826 x the median absolute deviation) of
-``measurement - truth`` per axis, which the spikes do not inflate;
-``odometry_std_`` by non-negative least squares of the squared errors of the
-odometry increments (against the truth's increments) on ``d**2``,
-``dyaw**2`` and 1, per component, refitted once without the errors beyond 5
-standard deviations. A systematic odometry error (a scale error, slip) enters
-the fitted coefficients as noise, which is what keeps the filter consistent
-when the odometry drifts. Either can be set by hand instead (the parameter,
-not None, is used as it is).
-
-Two faces
----------
-On frames, as the last step of a :class:`~sklearn.pipeline.Pipeline` or in
-:class:`~sklearn.model_selection.GridSearchCV`: ``fit(X, y)``,
-``predict(X)`` and ``score(X, y)``, where ``X`` is a synchronized frame with
-the odometry topic (``"{odometry}.x"``, ``"{odometry}.y"`` and
-``"{odometry}.yaw"`` or its quaternion) and the measurement topic
-(``"{measurements}.x"``, ``.y``, ``.yaw``) and ``y`` the true poses. On
-arrays of ``x, y, yaw`` rows: :meth:`~PoseFusion.fit_poses`,
-:meth:`~PoseFusion.filter`, :meth:`~PoseFusion.fuse` (with covariances and
-the gating diagnostics) and :meth:`~PoseFusion.correct_odometry`. Both faces
-run the same code on the same arrays, so they give the same poses.
-
-Why not a filtering library
----------------------------
-None of the Python filtering libraries fits this case cleanly. ``filterpy``
-(1.4.5 of 2018, then a 2.0.0) works on vector states: its
-``KalmanFilter.rts_smoother`` is linear (``x[k+1] - F x[k]``, no control
-input), ``ExtendedKalmanFilter`` has no smoother, and
-``UnscentedKalmanFilter.rts_smoother`` calls ``fx(x, dt)`` without the row's
-control input and with one ``Q`` for every row, so neither the odometry nor
-its motion-dependent noise can enter the smoother; its ``residual`` hooks
-wrap innovations but the smoothed yaw is never wrapped. ``pykalman`` is
-linear-Gaussian (plus an additive unscented filter), with no angle residuals.
-Lie-group estimation libraries (``navlie``, a 0.0.1 pre-release on PyPI;
-``manifpy``, bindings of the C++ ``manif``) model SE(2) properly but bring a
-dependency and a per-row chain of Python objects for a 3-state problem. The
-model here is small: a 3-state EKF with an identity measurement, written as a
-tight loop over Python floats (the covariance as its six distinct entries,
-closed-form 2x2 inverses) with numpy for everything outside the recursion
-(increments, noise, the smoother's gains, solved for all rows at once). It
-takes well under a second for 72 000 rows.
-
-Known limits
-------------
-The Kalman filter assumes white errors. The networks' errors are correlated in
-time (a bias over a stretch of the room), and so is the slip of the wheels: the
-reported covariances are then too small, and a long stretch of biased
-measurements is followed rather than rejected.
+Beyond the thesis: the networks' poses are absolute measurements of the
+pose, the wheel odometry's body-frame increments the motion between rows,
+combined by an extended Kalman filter or its Rauch-Tung-Striebel smoother
+with noise levels fitted on training data. The model, the gating, the
+recovery, the fit and why no filtering library is used are written out in
+``docs/method.md`` ("The model of PoseFusion"); the recursions live in
+:mod:`._ekf`, the noise fit in :mod:`._noise`.
 """
 
 from __future__ import annotations
@@ -143,19 +22,23 @@ from sklearn.base import BaseEstimator, _fit_context
 from sklearn.exceptions import NotFittedError
 from sklearn.utils._param_validation import (
     Interval,
-    InvalidParameterError,
     StrOptions,
 )
 from sklearn.utils.validation import check_is_fitted
 
 from .. import geometry
-from .._angles import quat_to_yaw
 from .._compat import NewParametersLoadAsDefaults
 from .._warnings import external_stacklevel
 from ..exceptions import DataWarning, RecordingError
 from ..geometry import wrap_angle
-from ..recording import QUAT_FIELDS, column, real_values, require_columns
 from ._ekf import _GATING_CODES, _backfill, _forward, _full, _Noise, _smooth, _start
+from ._fusion_inputs import (
+    _as_poses,
+    _check_std,
+    _frame_poses,
+    _group_rows,
+    _same_length,
+)
 from ._noise import (
     _EYE,
     _MIN_STD,
@@ -175,71 +58,6 @@ _POSE_COLUMNS = ("x", "y", "yaw")
 # --------------------------------------------------------------------------
 # input checks
 # --------------------------------------------------------------------------
-def _as_poses(values, name: str, allow_nan: bool = False) -> np.ndarray:
-    """``values`` as a float64 (n, 3) array of ``x, y, yaw`` rows."""
-    if isinstance(values, pd.DataFrame) and set(_POSE_COLUMNS) <= set(values.columns):
-        values = values[list(_POSE_COLUMNS)]
-    try:
-        arr = np.array(values, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise RecordingError(f"{name} must be numeric poses ({exc})") from None
-    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
-        raise RecordingError(
-            f"{name} must have shape (n_samples, 3) (x, y, yaw in radians) with at "
-            f"least one row, got shape {arr.shape}"
-        )
-    bad = np.isinf(arr) if allow_nan else ~np.isfinite(arr)
-    if bad.any():
-        rows = np.unique(np.nonzero(bad)[0])[:5].tolist()
-        what = "infinite" if allow_nan else "non-finite"
-        raise RecordingError(
-            f"{name} has {int(bad.sum())} {what} value(s) (rows {rows})"
-            + ("; NaN marks a missing measurement" if allow_nan else "")
-        )
-    return arr
-
-
-def _same_length(arrays: dict[str, np.ndarray]) -> int:
-    lengths = {name: len(a) for name, a in arrays.items()}
-    if len(set(lengths.values())) > 1:
-        shown = ", ".join(f"{name} {n}" for name, n in lengths.items())
-        raise RecordingError(
-            f"{', '.join(lengths)} must have one row per time step each, got {shown}"
-        )
-    return next(iter(lengths.values()))
-
-
-def _group_rows(groups, n: int) -> list[np.ndarray]:
-    """Row indices of each group (sorted labels), rows kept in their order."""
-    if groups is None:
-        return [np.arange(n)]
-    groups = np.asarray(groups)
-    if groups.shape != (n,):
-        raise RecordingError(
-            f"groups must have shape ({n},) like the rows of the poses, got "
-            f"{groups.shape}"
-        )
-    _, inverse = np.unique(groups, return_inverse=True)
-    order = np.argsort(inverse, kind="stable")
-    bounds = np.flatnonzero(np.diff(inverse[order])) + 1
-    return np.split(order, bounds)
-
-
-def _check_std(value, name: str, shape: tuple[int, ...], positive: bool) -> np.ndarray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != shape:
-        raise InvalidParameterError(
-            f"The {name!r} parameter of PoseFusion must have shape {shape}, got "
-            f"{arr.shape}"
-        )
-    ok = np.isfinite(arr) & ((arr > 0) if positive else (arr >= 0))
-    if not ok.all():
-        need = "> 0" if positive else ">= 0"
-        raise InvalidParameterError(
-            f"The {name!r} parameter of PoseFusion must be finite and {need}, got "
-            f"{arr.tolist()}"
-        )
-    return arr
 
 
 class FusionResult(NamedTuple):
@@ -270,25 +88,6 @@ class FusionResult(NamedTuple):
     nis: np.ndarray
 
 
-def _frame_poses(X, topic: str, name: str, allow_nan: bool = False) -> np.ndarray:
-    """The ``x, y, yaw`` of ``topic`` in a synchronized frame, as checked poses.
-
-    Yaw is the ``"{topic}.yaw"`` column (radians, the data model's unit) or,
-    without it, the yaw of the topic's quaternion: a frame straight out of
-    :class:`~seq2seq_pose.SyncTopics` has the quaternion of the odometry.
-    """
-    xy = [column(topic, "x"), column(topic, "y")]
-    yaw = column(topic, "yaw")
-    quat = [column(topic, q) for q in QUAT_FIELDS]
-    has_quat = yaw not in X.columns and all(q in X.columns for q in quat)
-    needed = xy + (quat if has_quat else [yaw])
-    require_columns(X, needed, f"PoseFusion {name} (topic {topic!r})")
-    values = [real_values(X[c], f"PoseFusion: column {c!r}") for c in needed]
-    if has_quat:
-        values = [*values[:2], quat_to_yaw(*values[2:])]
-    return _as_poses(np.column_stack(values), f"{name} ({topic!r})", allow_nan)
-
-
 # --------------------------------------------------------------------------
 # the estimator
 # --------------------------------------------------------------------------
@@ -300,19 +99,14 @@ class PoseFusion(NewParametersLoadAsDefaults, BaseEstimator):
     An extended Kalman filter (``mode="filter"``, causal) or its
     Rauch-Tung-Striebel smoother (``mode="smooth"``, offline) over the pose
     ``(x, y, yaw)``: the odometry's body-frame increments move the state, the
-    network's poses (e.g. of :class:`~seq2seq_pose.Seq2SeqPositionTranslator`
-    and :class:`~seq2seq_pose.LSTMOrientationRegressor`) correct it. A
-    principled alternative to :class:`~seq2seq_pose.MedianSlopeFilter`: the
-    noise levels are fitted on training data instead of windows chosen by
-    hand, and the output keeps the odometry's local accuracy. The model, the
-    gating and the fit are described in the module :mod:`seq2seq_pose.filters._fusion`.
+    network's poses correct it, with noise levels fitted on training data
+    instead of the hand-chosen windows of
+    :class:`~seq2seq_pose.MedianSlopeFilter`. The model, the gating and the
+    fit are written out in ``docs/method.md`` ("The model of PoseFusion").
 
-    It has two faces. On a synchronized frame it is a scikit-learn estimator,
-    ``fit(X, y)`` / ``predict(X)`` / ``score(X, y)``, the last step of a
-    :class:`~sklearn.pipeline.Pipeline` whose parameters
-    :class:`~sklearn.model_selection.GridSearchCV` can search: ``X`` holds
-    the odometry and the measurements as the topics ``odometry`` and
-    ``measurements``, ``y`` the true poses. On arrays of poses,
+    On a synchronized frame it is a scikit-learn estimator (``fit(X, y)``,
+    ``predict(X)``, ``score(X, y)``; ``X`` holds the topics ``odometry`` and
+    ``measurements``, ``y`` the true poses); on arrays of poses,
     :meth:`fit_poses`, :meth:`filter` and :meth:`fuse` do the same.
 
     Parameters
@@ -393,14 +187,10 @@ class PoseFusion(NewParametersLoadAsDefaults, BaseEstimator):
     Notes
     -----
     :meth:`predict`, :meth:`filter` and :meth:`fuse` need no fit when both
-    noise parameters are given.
-
-    In :class:`~sklearn.model_selection.GridSearchCV`, split the rows with
-    :class:`~sklearn.model_selection.TimeSeriesSplit`: rows are time steps,
-    and every training fold should be one stretch of them. Shuffled rows have
-    no odometry increments to speak of, and the training rows of ``KFold``
-    (the default) join the rows before and after its test block, a jump that
-    the noise fit would take for an odometry error.
+    noise parameters are given. In
+    :class:`~sklearn.model_selection.GridSearchCV`, split the rows with
+    :class:`~sklearn.model_selection.TimeSeriesSplit` (rows are time steps;
+    see ``docs/method.md``).
 
     Examples
     --------

@@ -1,15 +1,20 @@
-"""Dense ground truth from sparse corrected poses and raw odometry."""
+"""Dense ground truth from sparse corrected poses and raw odometry, and the
+corrected poses of a SLAM-corrected CARMEN log at the scans they belong to."""
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import pandas as pd
 
 from .. import geometry
 from .._angles import wrap_angle
-from ..exceptions import RecordingError
+from ..exceptions import DataWarning, ReaderError, RecordingError
 from ..recording import STAMP, check_topic_frame, topic_poses, yaw_of
+from ._carmen import read_carmen
 from ._frames import pose_frame
+from ._match import match_scans
 
 
 def _planar(frame, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -142,3 +147,61 @@ def anchor_odometry(corrected, odometry, *, stamps=None) -> pd.DataFrame:
     xy[inside] += w[:, None] * err_xy[ks]
     yaw[inside] += w * np.atleast_1d(err_yaw)[ks]
     return pose_frame(t, np.column_stack([xy, wrap_angle(yaw)]))
+
+
+def _read_corrected(path) -> pd.DataFrame:
+    """The laser frame of a corrected log with its poses (``pose_x`` ...)."""
+    with warnings.catch_warnings():
+        # Only the FLASER lines and their poses are used (matched by ranges):
+        # the stamps and ODOM lines of corrected logs are unusable.
+        warnings.simplefilter("ignore", DataWarning)
+        log = read_carmen(path, laser_poses=True)
+    if "scan" not in log or "scan_pose" not in log:
+        raise ReaderError(f"{path}: no FLASER lines (corrected laser poses)")
+    return log["scan"], log["scan_pose"]
+
+
+def anchors_from_corrected(scan: pd.DataFrame, corrected, *, tolerance=0.01):
+    """Corrected poses at the stamps of the scans they were made from.
+
+    Parameters
+    ----------
+    scan : pandas.DataFrame
+        The recording's laser frame.
+    corrected : str or path-like
+        A corrected CARMEN log (``FLASER`` lines with the corrected poses).
+    tolerance : float, default=0.01
+        Passed to :func:`~seq2seq_pose.io.match_scans` (m).
+
+    Returns
+    -------
+    anchors : pandas.DataFrame
+        ``stamp, x, y, yaw``, one row per matched line, sorted by stamp.
+    match : ScanMatch
+        What :func:`~seq2seq_pose.io.match_scans` returned.
+
+    Raises
+    ------
+    ReaderError
+        The log cannot be read, or none of its lines matches a scan.
+    """
+    lines, poses = _read_corrected(corrected)
+    try:
+        match = match_scans(scan, lines, tolerance=tolerance)
+    except ValueError as exc:
+        raise ReaderError(f"{corrected}: {exc}") from None
+    if match.n_matched == 0:
+        raise ReaderError(
+            f"{corrected}: none of its {match.n_corrected} corrected laser lines "
+            f"matches a scan of the recording (no scan has the same ranges within "
+            f"{tolerance} m): a log of another run?"
+        )
+    ok = match.matched
+    anchors = pd.DataFrame(
+        {
+            "stamp": scan["stamp"].to_numpy()[match.rows[ok]],
+            **{c: poses[c].to_numpy()[ok] for c in ("x", "y", "yaw")},
+        }
+    ).sort_values("stamp", kind="stable", ignore_index=True)
+    anchors = anchors.loc[~anchors["stamp"].duplicated()].reset_index(drop=True)
+    return anchors, match

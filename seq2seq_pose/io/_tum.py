@@ -200,3 +200,31 @@ def read_tum(path) -> pd.DataFrame:
         }
     )
     return check_topic_frame(frame, f"TUM file {name!r}")
+
+
+def write_kitti(path, poses, *, overwrite: bool = False) -> None:
+    """Write planar poses as a KITTI odometry file: the 12 numbers of the
+    3x4 pose matrix ``[R | t]`` a line (row-major, 9 decimals), no stamps.
+
+    ``poses`` is what :func:`write_tum` takes as its poses: an ``(n, 3)``
+    array ``x, y, yaw`` (radians) or a frame with ``x, y`` and ``yaw`` or a
+    quaternion. Written atomically.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "est.kitti"
+    >>> write_kitti(path, [[1.0, 2.0, 0.0]])
+    >>> path.read_text().split()[3], path.read_text().split()[7]
+    ('1.000000000', '2.000000000')
+    """
+    check_target(path, overwrite=overwrite, owner="write_kitti")
+    arr = _poses_array(poses, degrees=False)
+    c, s = np.cos(arr[:, 2]), np.sin(arr[:, 2])
+    zero, one = np.zeros(len(arr)), np.ones(len(arr))
+    x, y = arr[:, 0], arr[:, 1]
+    rows = np.column_stack([c, -s, zero, x, s, c, zero, y, zero, zero, one, zero])
+    with atomic_write(
+        path, "w", overwrite=overwrite, owner="write_kitti", newline=""
+    ) as fh:
+        np.savetxt(fh, rows, fmt="%.9f")

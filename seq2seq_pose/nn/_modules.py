@@ -256,13 +256,6 @@ def unrolled_rnn(
     return (torch.stack(hs) if outputs else None), state
 
 
-def unrolled_lstm(
-    lstm: nn.LSTM, gates_x: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Final ``(h, c)`` of a one-layer ``nn.LSTM`` (see :func:`unrolled_rnn`)."""
-    return unrolled_rnn(lstm, gates_x)[1]
-
-
 class Seq2SeqNet(nn.Module):
     """LSTM encoder-decoder over token ids (thesis Fig. 3.5).
 

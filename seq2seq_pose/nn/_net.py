@@ -27,17 +27,24 @@ from numbers import Integral, Real
 import numpy as np
 import torch
 from sklearn.base import BaseEstimator, RegressorMixin
-from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import Interval, InvalidParameterError, StrOptions
 from skorch import NeuralNet
-from skorch.callbacks import Callback, ProgressBar
+from skorch.callbacks import ProgressBar
 from skorch.dataset import ValidSplit
 from skorch.exceptions import DeviceWarning
 from skorch.history import History
 
 from .._warnings import external_stacklevel
-from ..exceptions import ConfigError, RecordingError, Seq2SeqPoseError
-from ..recording import first_non_numeric, group_codes
+from ..exceptions import ParameterError, Seq2SeqPoseError
+from ..recording import group_codes
+from ._checks import (
+    SKORCH_CALLBACKS,
+    check_callbacks,
+    draw_seed,
+    refuse_bools,
+    resolve_device,
+    seeded_torch,
+)
 
 OPTIMIZERS = {
     "adam": torch.optim.Adam,
@@ -58,145 +65,9 @@ NET_STATE_KEY = "_net_state"
 # --------------------------------------------------------------------------
 # Pure helpers
 # --------------------------------------------------------------------------
-def draw_seed(random_state) -> int:
-    """One int seed from a scikit-learn ``random_state`` (int, RandomState, None)."""
-    return int(check_random_state(random_state).randint(np.iinfo(np.int32).max))
-
-
-@contextmanager
-def seeded_torch(seed: int, device: torch.device) -> Iterator[None]:
-    """Seed torch for the block, then restore the caller's RNG state."""
-    devices = []
-    if device.type == "cuda":
-        devices = [
-            device.index if device.index is not None else torch.cuda.current_device()
-        ]
-    with torch.random.fork_rng(devices=devices):
-        torch.manual_seed(seed)
-        yield
-
-
-def resolve_device(device, owner: str) -> torch.device:
-    """``device`` as a ``torch.device``; a clear error if unknown or unavailable."""
-    try:
-        resolved = torch.device(device)
-    except (RuntimeError, TypeError) as exc:
-        raise InvalidParameterError(
-            f"The 'device' parameter of {owner} must be a torch device such as "
-            f"'cpu' or 'cuda'. Got {device!r} instead."
-        ) from exc
-    available = {
-        "cuda": torch.cuda.is_available,
-        "mps": lambda: torch.backends.mps.is_available(),
-    }.get(resolved.type, lambda: True)
-    if not available():
-        raise ConfigError(
-            f"{owner}(device={device!r}): no {resolved.type} device is available "
-            f"to this torch build ({torch.__version__}); use device='cpu'"
-        )
-    return resolved
-
-
-def check_positive_ints(value, name: str, owner: str) -> tuple[int, ...]:
-    """A non-empty sequence of positive ints as a tuple, else a parameter error."""
-    ok = isinstance(value, Sequence) and not isinstance(value, str) and len(value) > 0
-    ok = ok and all(isinstance(v, Integral) and not isinstance(v, bool) for v in value)
-    if not ok or min(value) < 1:
-        raise InvalidParameterError(
-            f"The {name!r} parameter of {owner} must be a non-empty tuple of "
-            f"positive ints, one per LSTM layer. Got {value!r} instead."
-        )
-    return tuple(int(v) for v in value)
 
 
 # Names of skorch's default callbacks, which a user's may not take.
-SKORCH_CALLBACKS = ("epoch_timer", "train_loss", "valid_loss", "print_log")
-
-
-def check_callbacks(callbacks, owner: str, reserved=SKORCH_CALLBACKS) -> list:
-    """``callbacks`` as a list, each a skorch callback (instance or class) or a
-    ``(name, callback)`` pair with a name of its own (not in ``reserved``);
-    else a parameter error naming ``callbacks``."""
-    items = list(callbacks or [])
-    names: list[str] = []
-    for item in items:
-        pair = isinstance(item, tuple | list) and len(item) == 2
-        if pair and isinstance(item[0], str):
-            if item[0] in names or item[0] in reserved:
-                raise InvalidParameterError(
-                    f"The 'callbacks' parameter of {owner} names two callbacks "
-                    f"{item[0]!r} (or one like a callback of the net's own: "
-                    f"{list(reserved)}); give each a unique name"
-                )
-            names.append(item[0])
-            item = item[1]
-        is_class = isinstance(item, type) and issubclass(item, Callback)
-        if not (is_class or isinstance(item, Callback)):
-            raise InvalidParameterError(
-                f"The 'callbacks' parameter of {owner} must hold skorch callbacks "
-                "(instances, classes or (name, callback) pairs), e.g. "
-                f"[skorch.callbacks.EarlyStopping()]. Got {item!r} in {callbacks!r}."
-            )
-    return items
-
-
-@contextmanager
-def name_non_numeric(owner: str, **arrays) -> Iterator[None]:
-    """Turn a failed conversion to numbers (scikit-learn's ``could not convert
-    string to float: 'a'``) into a :class:`RecordingError` naming the
-    argument and column."""
-    try:
-        yield
-    except ValueError as exc:
-        if isinstance(exc, Seq2SeqPoseError) or not (
-            "convert" in str(exc) or "strings" in str(exc)
-        ):
-            raise
-        for argument, values in arrays.items():
-            found = first_non_numeric(values)
-            if found is not None:
-                column, row, value = found
-                raise RecordingError(
-                    f"{owner}: {argument} holds non-numeric values, first "
-                    f"{value!r} in column {column!r}, row {row}"
-                ) from exc
-            dtype = getattr(values, "dtype", None)
-            if dtype is not None and dtype.kind in "US":  # numbers as text
-                raise RecordingError(
-                    f"{owner}: {argument} holds numbers as text (dtype {dtype}) "
-                    f"from column 0 on; convert it, e.g. {argument}.astype(float)"
-                ) from exc
-        raise
-
-
-def refuse_bools(estimator, *names: str) -> None:
-    """An :class:`InvalidParameterError` for a bool among the int parameters
-    ``names``: ``Interval(Integral, ...)`` lets them through (bool is an int)."""
-    for name in names:
-        value = getattr(estimator, name)
-        if isinstance(value, bool):
-            raise InvalidParameterError(
-                f"The {name!r} parameter of {type(estimator).__name__} must be an "
-                f"int >= 1, not a bool. Got {value!r} instead."
-            )
-
-
-def check_finite(X: np.ndarray, feature_names, owner: str) -> None:
-    """Raise a :class:`RecordingError` naming the first column with NaN or inf."""
-    bad = ~np.isfinite(X)
-    if not bad.any():
-        return
-    columns = np.flatnonzero(bad.any(axis=0))
-    col = int(columns[0])
-    row = int(np.flatnonzero(bad[:, col])[0])
-    kind = "NaN" if np.isnan(X[row, col]) else "inf"
-    name = f" ({feature_names[col]!r})" if feature_names is not None else ""
-    raise RecordingError(
-        f"{owner}: X contains {kind} in column {col}{name}, first at row {row} "
-        f"({int(bad.sum())} non-finite values in {columns.size} column(s)). "
-        "The network needs finite inputs: fill invalid laser ranges first "
-        "(LidarDecimator(fill=...)) or drop those rows."
-    )
 
 
 def window_index(
@@ -548,7 +419,7 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
 
     @contextmanager
     def _blame_size(self, module_kwargs: dict) -> Iterator[None]:
-        """A :class:`ConfigError` naming the sizes of a network too large to
+        """A :class:`ParameterError` naming the sizes of a network too large to
         allocate (torch raises a RuntimeError, or a TypeError for sizes
         beyond int64)."""
         try:
@@ -564,7 +435,7 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
                 for k, v in module_kwargs.items()
                 if not isinstance(v, bool | str | None)
             )
-            raise ConfigError(
+            raise ParameterError(
                 f"{type(self).__name__}: the network is too large to build with "
                 f"{sizes}: {message.splitlines()[0][:200]}"
             ) from exc
@@ -580,14 +451,14 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
             if "overflow" not in str(exc):
                 raise
             also = f", net_params={self.net_params!r}" if self.net_params else ""
-            raise ConfigError(
+            raise ParameterError(
                 f"{type(self).__name__}: the optimizer's step overflows float32 "
                 f"with lr={self.lr!r}{also} ({exc}); lower lr"
             ) from exc
         except KeyError as exc:
             if "not found in history" not in str(exc):
                 raise
-            raise ConfigError(
+            raise ParameterError(
                 f"{type(self).__name__}: a callback of callbacks={self.callbacks!r} "
                 f"reads the training history: {exc.args[0]} Entries valid_* need "
                 f"a validation set (validation_fraction={self.validation_fraction!r}"
@@ -600,7 +471,7 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         for name, weight in net.module_.named_parameters():
             if not torch.isfinite(weight).all():
                 losses = [row.get("train_loss") for row in net.history]
-                raise ConfigError(
+                raise ParameterError(
                     f"{type(self).__name__}: training diverged: weight {name!r} "
                     f"holds NaN or inf after {len(net.history)} epoch(s) "
                     f"(train_loss per epoch: {losses}); lower lr (lr={self.lr!r}) "
@@ -637,7 +508,7 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         out = np.concatenate(chunks)
         if out.dtype.kind == "f" and not np.isfinite(out).all():
             # Finite weights can still overflow float32 (e.g. after a huge lr).
-            raise ConfigError(
+            raise ParameterError(
                 f"{type(self).__name__}: the network's outputs overflow to NaN or "
                 f"inf for {int((~np.isfinite(out)).any(axis=-1).sum())} row(s): its "
                 f"weights are too large (trained with lr={self.lr!r}?); refit with "
@@ -676,7 +547,7 @@ class NeuralRegressor(RegressorMixin, BaseEstimator):
         device = plain["device"]
         try:
             resolve_device(device, type(self).__name__)
-        except ConfigError:
+        except ParameterError:
             warnings.warn(
                 f"{type(self).__name__} was saved with device={device!r}, which "
                 "this machine lacks; its network is loaded on the CPU",

@@ -13,17 +13,14 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._warnings import external_stacklevel
 from ..recording import group_codes
-from ._modules import StackedLSTM
-from ._net import (
-    NeuralRegressor,
-    RowDataset,
-    as_tensor,
+from ._checks import (
     check_finite,
     check_positive_ints,
     name_non_numeric,
     refuse_bools,
-    window_index,
 )
+from ._modules import StackedLSTM
+from ._net import NeuralRegressor, RowDataset, as_tensor, window_index
 
 
 class LSTMOrientationRegressor(NeuralRegressor):

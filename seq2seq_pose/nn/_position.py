@@ -13,15 +13,11 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._warnings import external_stacklevel
 from ..exceptions import DataWarning, RecordingError
-from ..preprocessing._tokenizer import END_ID, N_SPECIAL, START_ID, UNK_ID, CmTokenizer
+from ..preprocessing import END_ID, N_SPECIAL, START_ID, CmTokenizer
+from ..preprocessing._tokenizer import UNK_ID
+from ._checks import check_finite, name_non_numeric
 from ._modules import ATTENTIONS, CELLS, Seq2SeqNet, SequenceCrossEntropy
-from ._net import (
-    NeuralRegressor,
-    RowDataset,
-    as_tensor,
-    check_finite,
-    name_non_numeric,
-)
+from ._net import NeuralRegressor, RowDataset, as_tensor
 
 MAX_TOKEN_ID = 2**31
 

@@ -19,9 +19,9 @@ from sklearn.base import BaseEstimator, _fit_context
 from sklearn.utils._param_validation import InvalidParameterError, StrOptions
 from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 
+from ..base import FrameTransformerMixin, check_synchronized
 from ..exceptions import RecordingError
 from ..recording import is_range_field, laser_topics, split_column, topic_columns
-from ._base import FrameTransformerMixin, check_synchronized
 
 FILLS = ("range_max", "range_min", "nan")
 

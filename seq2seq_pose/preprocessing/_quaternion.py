@@ -13,9 +13,9 @@ from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 
 from .._angles import quat_to_yaw, wrap_angle, yaw_for_network
+from ..base import FrameTransformerMixin, check_synchronized
 from ..exceptions import RecordingError
 from ..recording import QUAT_FIELDS, column, real_values, require_columns
-from ._base import FrameTransformerMixin, check_synchronized
 
 
 def quaternion_columns(topic: str) -> list[str]:

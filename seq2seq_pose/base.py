@@ -1,5 +1,7 @@
-"""What the transformers of synchronized frames share: the input check that keeps
-a frame a frame, and the mixin with their output columns and tags."""
+"""What estimators of several rooms share: the input check that keeps a
+synchronized frame a frame and the mixin of the transformers of synchronized
+frames (preprocessing, scan matching, motion targets), and the seeding of a
+composite's random parts."""
 
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ from sklearn.utils.validation import (
     validate_data,
 )
 
-from ..exceptions import RecordingError
+from .exceptions import RecordingError
 
 
 def check_synchronized(estimator, X, *, reset: bool, active: bool):
@@ -70,3 +72,39 @@ class FrameTransformerMixin(TransformerMixin):
         tags.input_tags.allow_nan = True
         tags.transformer_tags.preserves_dtype = ["float64", "float32"]
         return tags
+
+
+def set_random_state(estimator, seed, *, overwrite: bool = False):
+    """Seed every ``random_state`` parameter of ``estimator``, nested ones too.
+
+    In the manner of scikit-learn's ``_set_random_states``, but every
+    parameter named ``random_state`` (or ending in ``__random_state``) gets
+    the same ``seed``, so that one number names the whole run. Parameters
+    already set are kept unless ``overwrite``; ``seed`` None changes nothing.
+
+    Returns
+    -------
+    estimator
+        The same estimator, for chaining.
+
+    Examples
+    --------
+    >>> from sklearn.ensemble import BaggingRegressor
+    >>> from sklearn.tree import DecisionTreeRegressor
+    >>> model = BaggingRegressor(DecisionTreeRegressor(), random_state=3)
+    >>> params = set_random_state(model, 0).get_params()
+    >>> params["random_state"], params["estimator__random_state"]
+    (3, 0)
+    """
+    if seed is None:
+        return estimator
+    params = estimator.get_params(deep=True)
+    update = {
+        key: seed
+        for key, value in params.items()
+        if (key == "random_state" or key.endswith("__random_state"))
+        and (overwrite or value is None)
+    }
+    if update:
+        estimator.set_params(**update)
+    return estimator
