@@ -111,7 +111,7 @@ def _forward(
     """
     m = len(u)
     rx, ry, rt = noise.r.tolist()
-    g2, g1, gating = noise.gate_position, noise.gate_yaw, noise.gating
+    g2, gating = noise.gate_position, noise.gating
     nan = math.nan
     # Columns as lists of floats: no per-row containers for the garbage
     # collector to track (nested lists made the loop 2x slower).
@@ -121,11 +121,8 @@ def _forward(
     reset_after = noise.reset_after
     # the innovations of the latest consecutive outliers
     run_p, run_y = deque(maxlen=reset_after or 1), deque(maxlen=reset_after or 1)
-    xf = [[nan] * m for _ in range(3)]
-    pf = [[nan] * m for _ in range(6)]
-    xp = [[nan] * m for _ in range(3)] if keep else None
-    pp = [[nan] * m for _ in range(6)] if keep else None
-    ab = [[nan] * m for _ in range(2)] if keep else None
+    yaw_track = (nis_y, out_y, run_y, resets_y)
+    xf, pf, xp, pp, ab = _buffers(m, keep)
     update_first = x0 is not None
     X, Y, T = (z[start] if x0 is None else x0).tolist()
     p00, p01, p02, p11, p12, p22 = rx, 0.0, 0.0, ry, 0.0, rt
@@ -157,14 +154,10 @@ def _forward(
                 w = 0.0 if gating == 1 else sqrt(g2 / d2)
                 run_p.append((vx, vy, k))
                 jump = _agreeing_offset(run_p, (rx, ry), g2, reset_after, False)
-                if jump is not None:
-                    # the run agrees on a new position: move there
+                if jump is not None:  # the run agrees on a new position
                     X, Y, w = X + jump[0], Y + jump[1], 0.0
                     p00, p01, p02, p11, p12 = rx, 0.0, 0.0, ry, 0.0
-                    resets_p.append(k)
-                    if keep:
-                        _shift_run(run_p, jump, k, xp, xf)
-                    run_p.clear()
+                    _position_reset(k, jump, run_p, resets_p, xp, xf)
             elif run_p:
                 run_p.clear()
             if w > 0.0:
@@ -178,29 +171,9 @@ def _forward(
                 )
         # -- yaw update (H = [0 0 1]), innovation wrapped
         if zt == zt:
-            vt = _PI - (_PI - zt + T) % _TWO_PI
-            st = p22 + rt
-            d2 = vt * vt / st
-            nis_y[k] = d2
-            w = 1.0
-            if gating and d2 > g1:
-                out_y.append(k)
-                w = 0.0 if gating == 1 else sqrt(g1 / d2)
-                run_y.append((vt, k))
-                jump = _agreeing_offset(run_y, (rt,), g1, reset_after, True)
-                if jump is not None:
-                    T, w = _PI - (_PI - T - jump[0]) % _TWO_PI, 0.0
-                    p02, p12, p22 = 0.0, 0.0, rt
-                    resets_y.append(k)
-                    if keep:  # an input at this row (a turn moves later rows)
-                        xp[2][k] = _PI - (_PI - xp[2][k] - jump[0]) % _TWO_PI
-                    run_y.clear()
-            elif run_y:
-                run_y.clear()
-            if w > 0.0:
-                X, Y, T, p00, p01, p02, p11, p12, p22 = _yaw_gain(
-                    (X, Y, T), (p00, p01, p02, p11, p12, p22), st, vt, w
-                )
+            X, Y, T, p00, p01, p02, p11, p12, p22 = _yaw_update(
+                k, zt, (X, Y, T), (p00, p01, p02, p11, p12, p22), noise, yaw_track, xp
+            )
         xf[0][k], xf[1][k], xf[2][k] = X, Y, T
         pf[0][k], pf[1][k], pf[2][k] = p00, p01, p02
         pf[3][k], pf[4][k], pf[5][k] = p11, p12, p22
@@ -215,6 +188,40 @@ def _forward(
         np.column_stack([nis_p, nis_y]),
         start,
     )
+
+
+def _yaw_update(k: int, zt: float, x, p, noise: _Noise, track, xp) -> tuple:
+    """State and covariance entries after the yaw measurement ``zt`` of row
+    ``k`` (H = [0 0 1], the innovation wrapped), gated as ``noise`` says.
+    ``track`` holds the lists of the yaw's NIS, outliers, latest run of
+    outliers and resets; ``xp`` the predictions kept for the smoother."""
+    X, Y, T = x
+    p00, p01, p02, p11, p12, p22 = p
+    nis, outliers, run, resets = track
+    rt = noise.r.tolist()[2]  # a Python float, as in the loop
+    g1, gating = noise.gate_yaw, noise.gating
+    vt = _PI - (_PI - zt + T) % _TWO_PI
+    st = p22 + rt
+    d2 = vt * vt / st
+    nis[k] = d2
+    w = 1.0
+    if gating and d2 > g1:
+        outliers.append(k)
+        w = 0.0 if gating == 1 else math.sqrt(g1 / d2)
+        run.append((vt, k))
+        jump = _agreeing_offset(run, (rt,), g1, noise.reset_after, True)
+        if jump is not None:  # the run agrees on a new heading: turn there
+            T, w = _PI - (_PI - T - jump[0]) % _TWO_PI, 0.0
+            p02, p12, p22 = 0.0, 0.0, rt
+            resets.append(k)
+            if xp is not None:  # an input at this row (it moves later rows)
+                xp[2][k] = _PI - (_PI - xp[2][k] - jump[0]) % _TWO_PI
+            run.clear()
+    elif run:
+        run.clear()
+    if w > 0.0:
+        return _yaw_gain((X, Y, T), (p00, p01, p02, p11, p12, p22), st, vt, w)
+    return X, Y, T, p00, p01, p02, p11, p12, p22
 
 
 def _predict(x, p, u, q) -> tuple:
@@ -250,16 +257,37 @@ def _flags(m: int, position_rows: list, yaw_rows: list) -> np.ndarray:
     return flags
 
 
-def _shift_run(run, jump, k: int, xp: list, xf: list) -> None:
-    """For the smoother, a position reset is an input at the run's start (a
-    translation commutes with the motion), not an error it would spread over
-    the rows before it: shift the run's predictions (and its filtered poses
-    before ``k``) by ``jump``."""
-    jx, jy = jump
-    for j in (int(row) for *_, row in run):
-        xp[0][j], xp[1][j] = xp[0][j] + jx, xp[1][j] + jy
-        if j < k:
-            xf[0][j], xf[1][j] = xf[0][j] + jx, xf[1][j] + jy
+def _buffers(m: int, keep: bool) -> tuple:
+    """NaN lists of the filtered poses and covariance entries of ``m`` rows
+    and, with ``keep``, of the predictions and the Jacobian terms."""
+    nan = math.nan
+    xf = [[nan] * m for _ in range(3)]
+    pf = [[nan] * m for _ in range(6)]
+    if not keep:
+        return xf, pf, None, None, None
+    return (
+        xf,
+        pf,
+        [[nan] * m for _ in range(3)],
+        [[nan] * m for _ in range(6)],
+        [[nan] * m for _ in range(2)],
+    )
+
+
+def _position_reset(k: int, jump, run, resets: list, xp, xf: list) -> None:
+    """Book a position reset at row ``k`` and end the run. For the smoother
+    (``xp`` kept) the jump is an input at the run's start (a translation
+    commutes with the motion), not an error it would spread over the rows
+    before it: the run's predictions (and its filtered poses before ``k``)
+    move by ``jump``."""
+    resets.append(k)
+    if xp is not None:
+        jx, jy = jump
+        for j in (int(row) for *_, row in run):
+            xp[0][j], xp[1][j] = xp[0][j] + jx, xp[1][j] + jy
+            if j < k:
+                xf[0][j], xf[1][j] = xf[0][j] + jx, xf[1][j] + jy
+    run.clear()
 
 
 def _position_gain(x, p, inverse, vx: float, vy: float, w: float) -> tuple:
