@@ -458,11 +458,27 @@ def _training_line(model, recording: dict, scans: dict) -> str:
     )
     reference = getattr(model.sync, "reference", None)
     if reference in scans and scans[reference] != fig["count"]:
+        # say why the counts differ: scans the synchronization could not match
+        dropped = _sync_report(model, recording).get("dropped", {})
+        why = "; ".join(
+            f"{rows} without a {topic} message around them"
+            for topic, rows in dropped.items()
+            if rows
+        )
         line += (
-            f" (the synchronization kept {fig['count']} of the {scans[reference]} "
-            f"{reference} messages: the others lie outside the other topics' span)"
+            f" ({scans[reference] - fig['count']} of the {scans[reference]} "
+            f"{reference} messages got no pose: {why or 'not synchronized'})"
         )
     return line
+
+
+def _sync_report(model, recording: dict) -> dict:
+    """The fitted synchronization's report on ``recording`` (see SyncTopics)."""
+    try:
+        topics = {t: recording[t] for t in model.inputs_}
+        return dict(model.sync_.transform(topics).attrs.get("sync", {}))
+    except (AttributeError, KeyError, ValueError):
+        return {}
 
 
 def _selected(model):

@@ -399,8 +399,19 @@ def write_report(result, out, *, overwrite: bool = False) -> Path:
         }
         import matplotlib.pyplot as plt
 
+        # Each figure names its run and its score, so that a copied figure
+        # still says what it shows.
+        error = metrics.euclidean_error(
+            truth[["x", "y"]].to_numpy(), result.xy_stages["filtered"]
+        )
+        title = (
+            f"demo {result.dataset} ({result.method}): mean position error "
+            f"{float(np.mean(error)):.3f} m (filtered)"
+        )
         try:
             for name, fig in figures.items():
+                fig.suptitle(title, fontsize="medium")
+                fig.tight_layout()
                 with atomic_write(
                     out / name, "wb", overwrite=overwrite, owner="write_report"
                 ) as fh:

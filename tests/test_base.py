@@ -2,6 +2,7 @@
 that imports the library's public names only."""
 
 import ast
+import re
 from pathlib import Path
 
 import numpy as np
@@ -102,3 +103,30 @@ def test_write_poses_in_each_format(tmp_path):
         write_poses(tmp_path / "p.csv", poses)
     with pytest.raises(ValueError, match="format must be one of"):
         write_poses(tmp_path / "q.txt", poses, "g2o")
+
+
+def test_fit_says_why_a_scan_got_no_pose(tmp_path, capsys):
+    from seq2seq_pose import cli
+    from seq2seq_pose.io import write_bag
+
+    run = make_monarch_run(duration=10.0, random_state=0)
+    rec = {k: run[k] for k in ("scan", "odom", "ground_truth")}
+    last_scan = rec["scan"]["stamp"].iloc[-1]
+    rec["odom"] = rec["odom"].loc[rec["odom"]["stamp"] < last_scan - 1e-3]
+    write_bag(rec, tmp_path / "run.bag")
+    status = cli.main(
+        ["fit", "--bag", str(tmp_path / "run.bag"), "--model", str(tmp_path / "m.zip")]
+    )
+    out = capsys.readouterr().out
+    assert status == 0
+    n_scans = len(rec["scan"])
+    assert f"fitting on {n_scans} scan messages" in out
+    found = re.search(
+        r"on (\d+) poses \((\d+) of the (\d+) scan messages got no pose: "
+        r"(\d+) without a odom message around them\)",
+        out,
+    )
+    assert found, out
+    poses, missing, total, unmatched = map(int, found.groups())
+    assert total == n_scans and poses + missing == n_scans and missing == unmatched
+    assert missing >= 1
