@@ -18,6 +18,7 @@ import pandas as pd
 from . import metrics
 from ._model import PoseModel
 from ._relative import OdometryRelative
+from .base import set_random_state
 from .datasets import intel_model_settings
 from .exceptions import ParameterError
 from .geometry import increments, integrate
@@ -356,7 +357,8 @@ def run_experiment(
         y follow the target (the table's Pearson r). Not the thesis's
         figures.
     seed : int, default=0
-        Seeds the simulated runs and the networks.
+        Seeds the simulated runs and every random part of the model (the
+        networks), through :func:`~seq2seq_pose.base.set_random_state`.
     verbose : int, default=0
         >0 prints progress bars and epoch tables while training.
     model : PoseModel or None, default=None
@@ -396,8 +398,9 @@ def run_experiment(
         method = "joint" if joint else "relative" if relative else "thesis"
     else:
         method = "model"
+    set_random_state(model, seed, overwrite=True)  # one seed names the run
     for prefix in network_prefixes(model):
-        model.set_params(**{f"{prefix}random_state": seed, f"{prefix}verbose": verbose})
+        model.set_params(**{f"{prefix}verbose": verbose})
     X_test, truth = model.synchronize(test)
     model.fit(train)
     timings.update({f"fit {k}": v for k, v in model.fit_seconds_.items()})

@@ -268,9 +268,8 @@ def make_monarch_run(duration=600.0, trajectory="train", random_state=None, **op
     the distance driven and 10 degrees over the 40 runs we measured. The
     ``odom`` topic adds its calibration error (``odom_scale_error``).
 
-    **Cost.** The default 600 s run takes about 2 s on one core, mostly ray
-    casting, and holds about 100 MB (150 kB per second of run, nearly all
-    laser ranges).
+    **Cost.** Mostly ray casting; the run's memory is nearly all laser
+    ranges, growing linearly with ``duration``.
 
     Examples
     --------

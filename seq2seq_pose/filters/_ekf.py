@@ -106,8 +106,8 @@ def _forward(
     each row. It starts at ``x0`` then updates with ``z[start]``, or (``x0``
     None) at ``z[start]``. ``keep``: store the predictions for the smoother.
     Plain Python floats, the covariance as its six distinct entries and 2x2
-    inverses in closed form: a few microseconds a row, where numpy calls on
-    3x3 matrices cost several times that.
+    inverses in closed form: numpy calls on 3x3 matrices cost several times
+    more per row.
     """
     m = len(u)
     rx, ry, rt = noise.r.tolist()

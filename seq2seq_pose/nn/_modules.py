@@ -522,7 +522,7 @@ class Seq2SeqNet(nn.Module):
           embedded token with ``W_ih`` (two fifths of the fused kernel's
           arithmetic with the thesis sizes);
         - both tanh are sigmoids, ``tanh(x) = 2 sigmoid(2x) - 1``: torch's
-          CPU sigmoid is ~3x faster than its tanh, and with the gates
+          CPU sigmoid is several times faster than its tanh, and with the gates
           reordered ``i, f, o, g`` and the ``g`` columns of the table and of
           ``W_hh`` doubled (exact in floating point), one sigmoid call covers
           all four gates. The cell is kept as ``2c`` (exact too), so

@@ -48,12 +48,10 @@ class Seq2SeqPositionTranslator(NeuralRegressor):
         Width of the encoder and decoder LSTMs (thesis: 100).
     max_epochs : int, default=20
         Training epochs. The thesis does not state them (it reports 2.5 h of
-        training). The encoder reads ~197 tokens per row: on 2 CPU cores an
-        epoch of a 600 s thesis-size run (6000 rows) takes ~10 s on an idle
-        machine and ~20 s on a busy one, so 20 epochs keep both pipelines of
-        the demo under 10 minutes. On the simulated runs the test error after
-        the filters falls steadily up to 20 epochs (y: 1.0 m after 1 epoch,
-        0.37 m after 20) and the loss is still falling: more epochs help
+        training). 20 keeps both pipelines of the demo within minutes on a
+        small CPU (``docs/method.md`` has the timings); on the simulated
+        runs the test error after the filters falls steadily up to 20 epochs
+        and the loss is still falling: more epochs help
         where time allows (``benchmarks/bench_estimators.py --curve``).
     lr : float, default=1e-3
         Learning rate (the Keras default of Adam; the thesis names neither).
