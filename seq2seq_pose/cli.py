@@ -342,6 +342,7 @@ def _fit(args) -> int:
     from .config import load_config
     from .io import attach_ground_truth, check_overlap, scan_span
     from .persistence import save_model
+    from .report import training_fit_line
 
     _check_window_args(args)
     config = load_config(args.config) if args.config else None
@@ -379,7 +380,7 @@ def _fit(args) -> int:
     if selected is not None:
         print(f"preset {args.preset}: selected {selected}")
     if source:
-        print(_training_line(model, recording, scans))
+        print(training_fit_line(model, recording))
     metadata = {
         "format": MODEL_FORMAT,
         "topics": config["topics"] if config else {},
@@ -445,40 +446,6 @@ def _scan_counts(recording: dict) -> dict:
     from .recording import is_laser_frame
 
     return {k: len(f) for k, f in recording.items() if is_laser_frame(f)}
-
-
-def _training_line(model, recording: dict, scans: dict) -> str:
-    from .metrics import training_figures
-
-    poses = model.predict(recording)
-    fig = training_figures(poses, recording["ground_truth"])
-    line = (
-        f"training fit: x RMSE {fig['x_rmse_m']:.3f} m, y RMSE {fig['y_rmse_m']:.3f} "
-        f"m, yaw RMSE {fig['yaw_rmse_deg']:.2f} deg on {fig['count']} poses"
-    )
-    reference = getattr(model.sync, "reference", None)
-    if reference in scans and scans[reference] != fig["count"]:
-        # say why the counts differ: scans the synchronization could not match
-        dropped = _sync_report(model, recording).get("dropped", {})
-        why = "; ".join(
-            f"{rows} without a {topic} message around them"
-            for topic, rows in dropped.items()
-            if rows
-        )
-        line += (
-            f" ({scans[reference] - fig['count']} of the {scans[reference]} "
-            f"{reference} messages got no pose: {why or 'not synchronized'})"
-        )
-    return line
-
-
-def _sync_report(model, recording: dict) -> dict:
-    """The fitted synchronization's report on ``recording`` (see SyncTopics)."""
-    try:
-        topics = {t: recording[t] for t in model.inputs_}
-        return dict(model.sync_.transform(topics).attrs.get("sync", {}))
-    except (AttributeError, KeyError, ValueError):
-        return {}
 
 
 def _selected(model):

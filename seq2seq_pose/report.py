@@ -27,6 +27,7 @@ __all__ = [
     "headline",
     "results_rows",
     "smoke_test_note",
+    "training_fit_line",
     "write_report",
     "write_results",
 ]
@@ -148,6 +149,47 @@ def format_truth_figures(rows: list[dict]) -> str:
     return f"poses compared with the ground truth: {first['count']}{how}\n" + (
         format_table(table)
     )
+
+
+def training_fit_line(model, recording: dict) -> str:
+    """The line ``seq2seq-pose fit`` prints on how a fitted model fits its
+    training recording (see :func:`~seq2seq_pose.metrics.training_figures`),
+    saying why scans got no pose where the counts differ (the scans the
+    synchronization could not match, from its report).
+
+    ``recording`` holds the model's inputs and the ``ground_truth`` topic.
+    """
+    from .recording import is_laser_frame
+
+    poses = model.predict(recording)
+    fig = metrics.training_figures(poses, recording["ground_truth"])
+    line = (
+        f"training fit: x RMSE {fig['x_rmse_m']:.3f} m, y RMSE {fig['y_rmse_m']:.3f} "
+        f"m, yaw RMSE {fig['yaw_rmse_deg']:.2f} deg on {fig['count']} poses"
+    )
+    reference = getattr(model.sync, "reference", None)
+    frame = recording.get(reference)
+    if frame is None or not is_laser_frame(frame) or len(frame) == fig["count"]:
+        return line
+    dropped = _sync_report(model, recording).get("dropped", {})
+    why = "; ".join(
+        f"{rows} without a {topic} message around them"
+        for topic, rows in dropped.items()
+        if rows
+    )
+    return line + (
+        f" ({len(frame) - fig['count']} of the {len(frame)} {reference} messages "
+        f"got no pose: {why or 'not synchronized'})"
+    )
+
+
+def _sync_report(model, recording: dict) -> dict:
+    """The fitted synchronization's report on ``recording`` (see SyncTopics)."""
+    try:
+        topics = {t: recording[t] for t in model.inputs_}
+        return dict(model.sync_.transform(topics).attrs.get("sync", {}))
+    except (AttributeError, KeyError, ValueError):
+        return {}
 
 
 def headline(result: dict) -> str:
