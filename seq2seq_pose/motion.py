@@ -28,8 +28,8 @@ from sklearn.utils.validation import check_is_fitted
 from . import geometry
 from .base import FrameTransformerMixin
 from .exceptions import RecordingError
-from .recording import LASER_PREFIX, column, laser_topics
-from .scan_matching import INCREMENT_FIELDS, _beams, odometry_poses
+from .recording import LASER_PREFIX, column, laser_topics, synced_poses
+from .scan_matching import INCREMENT_FIELDS, _beams
 
 __all__ = ["MotionFeatures", "motion_targets"]
 
@@ -137,7 +137,7 @@ class MotionFeatures(FrameTransformerMixin, BaseEstimator):
                 "MotionFeatures: the frame has no laser columns "
                 f"({{topic}}.{LASER_PREFIX}*)"
             )
-        odometry_poses(X.iloc[:1], self.odometry)  # the columns are there
+        synced_poses(X.iloc[:1], self.odometry, "MotionFeatures input")  # columns
         self._beams = {t: _beams(X.columns, t) for t in self.lasers_}
         names = []
         for topic, beams in self._beams.items():
@@ -175,5 +175,6 @@ class MotionFeatures(FrameTransformerMixin, BaseEstimator):
                 parts.append(np.nan_to_num(delta, nan=0.0))
             else:
                 parts += [ranges, previous]
-        parts.append(geometry.increments(odometry_poses(X, self.odometry)))
+        poses = synced_poses(X, self.odometry, "MotionFeatures input")
+        parts.append(geometry.increments(poses))
         return pd.DataFrame(np.hstack(parts), columns=self.columns_, index=X.index)
