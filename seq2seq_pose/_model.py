@@ -24,7 +24,9 @@ from sklearn.utils.validation import check_is_fitted
 from . import geometry
 from ._angles import wrap_angle, yaw_for_network, yaw_from_network
 from ._structure import row_context
-from ._validation import (
+from ._warnings import warn
+from .exceptions import DataWarning, RecordingError, Seq2SeqPoseError
+from .recording import (
     GROUND_TRUTH_FIELDS,
     STAMP,
     check_recording,
@@ -32,11 +34,11 @@ from ._validation import (
     first_non_numeric,
     is_range_field,
     laser_geometry,
+    motion_between,
     real_values,
     split_column,
+    topic_poses,
 )
-from ._warnings import warn
-from .exceptions import DataWarning, RecordingError, Seq2SeqPoseError
 
 TARGET = "target"  # topic name of the targets inside the synchronized frame
 _NOT_INPUTS = ("encoders", "ground_truth", TARGET)
@@ -142,7 +144,7 @@ class PoseModel(BaseEstimator):
         self.inputs = inputs
 
     def _sync(self, topics):
-        from .preprocessing._sync import SyncTopics
+        from .preprocessing import SyncTopics
 
         sync = SyncTopics() if self.sync is None else clone(self.sync)
         return sync.set_params(topics=list(topics))
@@ -155,7 +157,7 @@ class PoseModel(BaseEstimator):
         """
         rec = check_recording(recording)
         if self.ground_truth == "encoders":
-            from .odometry._kinematics import MecanumOdometry
+            from .odometry import MecanumOdometry
 
             if "encoders" not in rec:
                 raise RecordingError(
@@ -169,12 +171,10 @@ class PoseModel(BaseEstimator):
                 f"ground_truth={self.ground_truth!r}: no such topic "
                 f"(topics present: {list(rec)})"
             )
-        from .io import pose_frame_of
-
         frame = rec[self.ground_truth]
         if "yaw" not in frame.columns and {"x", "y"} <= set(frame.columns):
             # An Odometry or PoseStamped topic: yaw from its quaternion.
-            return pose_frame_of(frame, f"topic {self.ground_truth!r}")
+            return topic_poses(frame, f"topic {self.ground_truth!r}")
         missing = [f for f in GROUND_TRUTH_FIELDS if f not in frame.columns]
         if missing:
             raise RecordingError(
@@ -470,10 +470,8 @@ class PoseModel(BaseEstimator):
         odometry = getattr(self.pose_, "odometry", None)
         if stamps[k] == stamp or odometry not in recording:
             return start
-        from .localization import odometry_between
-
         return geometry.compose(
-            start, odometry_between(recording[odometry], stamps[k], stamp)
+            start, motion_between(recording[odometry], stamps[k], stamp)
         )
 
     def _synced_chunks(self, topics: dict, chunk_size: int):
@@ -544,7 +542,7 @@ def _lasers_of(rec, topics) -> dict:
         beams = sum(is_range_field(str(c)) for c in frame.columns)
         if not beams:
             continue
-        info = {k: v for k, v in laser_geometry(frame, topic).items()}
+        info = dict(laser_geometry(frame, topic))
         info["beams"] = beams
         if frame.attrs.get("mount") is not None:
             info["mount"] = [float(v) for v in frame.attrs["mount"]]

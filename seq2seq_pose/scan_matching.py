@@ -5,9 +5,14 @@ from .localization._front_end import (
     INCREMENT_FIELDS,
     MATCH_TOPIC,
     ScanMatcher,
-    _beams,
     odometry_poses,
 )
 from .localization._registration import map_points
 
-__all__ = ["INCREMENT_FIELDS", "MATCH_TOPIC", "ScanMatcher", "map_points", "odometry_poses"]
+__all__ = [
+    "INCREMENT_FIELDS",
+    "MATCH_TOPIC",
+    "ScanMatcher",
+    "map_points",
+    "odometry_poses",
+]

@@ -113,7 +113,8 @@ LAYERS = (
     {"geometry", "_angles"},
     {
         "exceptions",
-        "_validation",
+        "base",
+        "recording",
         "_robot",
         "_structure",
         "_warnings",

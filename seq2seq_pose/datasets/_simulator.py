@@ -35,9 +35,9 @@ from .._robot import (
     WHEEL_RADIUS,
     monarch_wheel_matrix,
 )
-from .._validation import ENCODER_FIELDS, STAMP, range_field
 from ..geometry import compose
 from ..odometry._kinematics import integrate_body_increments, wheel_velocities_to_twist
+from ..recording import ENCODER_FIELDS, STAMP, range_field
 from ._raycast import cast_rays
 from ._room import Room, thesis_room
 from ._trajectory import (
@@ -268,9 +268,8 @@ def make_monarch_run(duration=600.0, trajectory="train", random_state=None, **op
     the distance driven and 10 degrees over the 40 runs we measured. The
     ``odom`` topic adds its calibration error (``odom_scale_error``).
 
-    **Cost.** The default 600 s run takes about 2 s on one core, mostly ray
-    casting, and holds about 100 MB (150 kB per second of run, nearly all
-    laser ranges).
+    **Cost.** Mostly ray casting; the run's memory is nearly all laser
+    ranges, growing linearly with ``duration``.
 
     Examples
     --------

@@ -106,12 +106,12 @@ def _forward(
     each row. It starts at ``x0`` then updates with ``z[start]``, or (``x0``
     None) at ``z[start]``. ``keep``: store the predictions for the smoother.
     Plain Python floats, the covariance as its six distinct entries and 2x2
-    inverses in closed form: a few microseconds a row, where numpy calls on
-    3x3 matrices cost several times that.
+    inverses in closed form: numpy calls on 3x3 matrices cost several times
+    more per row.
     """
     m = len(u)
     rx, ry, rt = noise.r.tolist()
-    g2, g1, gating = noise.gate_position, noise.gate_yaw, noise.gating
+    g2, gating = noise.gate_position, noise.gating
     nan = math.nan
     # Columns as lists of floats: no per-row containers for the garbage
     # collector to track (nested lists made the loop 2x slower).
@@ -121,32 +121,17 @@ def _forward(
     reset_after = noise.reset_after
     # the innovations of the latest consecutive outliers
     run_p, run_y = deque(maxlen=reset_after or 1), deque(maxlen=reset_after or 1)
-    xf = [[nan] * m for _ in range(3)]
-    pf = [[nan] * m for _ in range(6)]
-    xp = [[nan] * m for _ in range(3)] if keep else None
-    pp = [[nan] * m for _ in range(6)] if keep else None
-    ab = [[nan] * m for _ in range(2)] if keep else None
+    yaw_track = (nis_y, out_y, run_y, resets_y)
+    xf, pf, xp, pp, ab = _buffers(m, keep)
     update_first = x0 is not None
     X, Y, T = (z[start] if x0 is None else x0).tolist()
     p00, p01, p02, p11, p12, p22 = rx, 0.0, 0.0, ry, 0.0, rt
-    cos, sin, sqrt = math.cos, math.sin, math.sqrt
+    sqrt = math.sqrt
     rows = zip(range(start, m), *cols)
     for k, dx, dy, dt, qx, qy, qt, zx, zy, zt in rows:
         if k > start:
-            # -- predict: x o u, P <- F P F' + G Q G' (G: rotation by yaw)
-            c, s = cos(T), sin(T)
-            a, b = -s * dx - c * dy, c * dx - s * dy
-            X += b
-            Y -= a
-            T = _PI - (_PI - T - dt) % _TWO_PI
-            cc, ss, cs = c * c, s * s, c * s
-            p00, p01, p02, p11, p12, p22 = (
-                p00 + 2.0 * a * p02 + a * a * p22 + cc * qx + ss * qy,
-                p01 + a * p12 + b * p02 + a * b * p22 + cs * (qx - qy),
-                p02 + a * p22,
-                p11 + 2.0 * b * p12 + b * b * p22 + ss * qx + cc * qy,
-                p12 + b * p22,
-                p22 + qt,
+            a, b, X, Y, T, p00, p01, p02, p11, p12, p22 = _predict(
+                (X, Y, T), (p00, p01, p02, p11, p12, p22), (dx, dy, dt), (qx, qy, qt)
             )
             if keep:
                 ab[0][k], ab[1][k] = a, b
@@ -169,91 +154,180 @@ def _forward(
                 w = 0.0 if gating == 1 else sqrt(g2 / d2)
                 run_p.append((vx, vy, k))
                 jump = _agreeing_offset(run_p, (rx, ry), g2, reset_after, False)
-                if jump is not None:
-                    # the run agrees on a new position: move there
-                    jx, jy = jump
-                    X, Y, w = X + jx, Y + jy, 0.0
+                if jump is not None:  # the run agrees on a new position
+                    X, Y, w = X + jump[0], Y + jump[1], 0.0
                     p00, p01, p02, p11, p12 = rx, 0.0, 0.0, ry, 0.0
-                    resets_p.append(k)
-                    if keep:
-                        # For the smoother the jump is an input at the run's
-                        # start (a translation commutes with the motion), not
-                        # an error it would spread over the rows before it.
-                        for j in (int(row) for *_, row in run_p):
-                            xp[0][j], xp[1][j] = xp[0][j] + jx, xp[1][j] + jy
-                            if j < k:
-                                xf[0][j], xf[1][j] = xf[0][j] + jx, xf[1][j] + jy
-                    run_p.clear()
+                    _position_reset(k, jump, run_p, resets_p, xp, xf)
             elif run_p:
                 run_p.clear()
             if w > 0.0:
-                k00, k01 = (p00 * i00 + p01 * i01) * w, (p00 * i01 + p01 * i11) * w
-                k10, k11 = (p01 * i00 + p11 * i01) * w, (p01 * i01 + p11 * i11) * w
-                k20, k21 = (p02 * i00 + p12 * i01) * w, (p02 * i01 + p12 * i11) * w
-                X += k00 * vx + k01 * vy
-                Y += k10 * vx + k11 * vy
-                T = _PI - (_PI - T - k20 * vx - k21 * vy) % _TWO_PI
-                p00, p01, p02, p11, p12, p22 = (
-                    p00 - (k00 * p00 + k01 * p01),
-                    p01 - (k00 * p01 + k01 * p11),
-                    p02 - (k00 * p02 + k01 * p12),
-                    p11 - (k10 * p01 + k11 * p11),
-                    p12 - (k10 * p02 + k11 * p12),
-                    p22 - (k20 * p02 + k21 * p12),
+                X, Y, T, p00, p01, p02, p11, p12, p22 = _position_gain(
+                    (X, Y, T),
+                    (p00, p01, p02, p11, p12, p22),
+                    (i00, i01, i11),
+                    vx,
+                    vy,
+                    w,
                 )
         # -- yaw update (H = [0 0 1]), innovation wrapped
         if zt == zt:
-            vt = _PI - (_PI - zt + T) % _TWO_PI
-            st = p22 + rt
-            d2 = vt * vt / st
-            nis_y[k] = d2
-            w = 1.0
-            if gating and d2 > g1:
-                out_y.append(k)
-                w = 0.0 if gating == 1 else sqrt(g1 / d2)
-                run_y.append((vt, k))
-                jump = _agreeing_offset(run_y, (rt,), g1, reset_after, True)
-                if jump is not None:
-                    T, w = _PI - (_PI - T - jump[0]) % _TWO_PI, 0.0
-                    p02, p12, p22 = 0.0, 0.0, rt
-                    resets_y.append(k)
-                    if keep:  # an input at this row (a turn moves later rows)
-                        xp[2][k] = _PI - (_PI - xp[2][k] - jump[0]) % _TWO_PI
-                    run_y.clear()
-            elif run_y:
-                run_y.clear()
-            if w > 0.0:
-                k0, k1, k2 = p02 / st * w, p12 / st * w, p22 / st * w
-                X += k0 * vt
-                Y += k1 * vt
-                T = _PI - (_PI - T - k2 * vt) % _TWO_PI
-                p00, p01, p02, p11, p12, p22 = (
-                    p00 - k0 * p02,
-                    p01 - k0 * p12,
-                    p02 - k0 * p22,
-                    p11 - k1 * p12,
-                    p12 - k1 * p22,
-                    p22 - k2 * p22,
-                )
+            X, Y, T, p00, p01, p02, p11, p12, p22 = _yaw_update(
+                k, zt, (X, Y, T), (p00, p01, p02, p11, p12, p22), noise, yaw_track, xp
+            )
         xf[0][k], xf[1][k], xf[2][k] = X, Y, T
         pf[0][k], pf[1][k], pf[2][k] = p00, p01, p02
         pf[3][k], pf[4][k], pf[5][k] = p11, p12, p22
-    outlier = np.zeros((m, 2), dtype=bool)
-    outlier[out_p, 0] = True
-    outlier[out_y, 1] = True
-    reset = np.zeros((m, 2), dtype=bool)
-    reset[resets_p, 0] = True
-    reset[resets_y, 1] = True
     return _Pass(
         np.array(xf).T,
         np.array(pf).T,
         np.array(xp).T if keep else None,
         np.array(pp).T if keep else None,
         np.array(ab).T if keep else None,
-        outlier,
-        reset,
+        _flags(m, out_p, out_y),
+        _flags(m, resets_p, resets_y),
         np.column_stack([nis_p, nis_y]),
         start,
+    )
+
+
+def _yaw_update(k: int, zt: float, x, p, noise: _Noise, track, xp) -> tuple:
+    """State and covariance entries after the yaw measurement ``zt`` of row
+    ``k`` (H = [0 0 1], the innovation wrapped), gated as ``noise`` says.
+    ``track`` holds the lists of the yaw's NIS, outliers, latest run of
+    outliers and resets; ``xp`` the predictions kept for the smoother."""
+    X, Y, T = x
+    p00, p01, p02, p11, p12, p22 = p
+    nis, outliers, run, resets = track
+    rt = noise.r.tolist()[2]  # a Python float, as in the loop
+    g1, gating = noise.gate_yaw, noise.gating
+    vt = _PI - (_PI - zt + T) % _TWO_PI
+    st = p22 + rt
+    d2 = vt * vt / st
+    nis[k] = d2
+    w = 1.0
+    if gating and d2 > g1:
+        outliers.append(k)
+        w = 0.0 if gating == 1 else math.sqrt(g1 / d2)
+        run.append((vt, k))
+        jump = _agreeing_offset(run, (rt,), g1, noise.reset_after, True)
+        if jump is not None:  # the run agrees on a new heading: turn there
+            T, w = _PI - (_PI - T - jump[0]) % _TWO_PI, 0.0
+            p02, p12, p22 = 0.0, 0.0, rt
+            resets.append(k)
+            if xp is not None:  # an input at this row (it moves later rows)
+                xp[2][k] = _PI - (_PI - xp[2][k] - jump[0]) % _TWO_PI
+            run.clear()
+    elif run:
+        run.clear()
+    if w > 0.0:
+        return _yaw_gain((X, Y, T), (p00, p01, p02, p11, p12, p22), st, vt, w)
+    return X, Y, T, p00, p01, p02, p11, p12, p22
+
+
+def _predict(x, p, u, q) -> tuple:
+    """The EKF prediction ``x o u``, ``P <- F P F' + G Q G'`` (G: the rotation
+    by yaw), with the Jacobian terms ``a, b`` the smoother needs."""
+    X, Y, T = x
+    p00, p01, p02, p11, p12, p22 = p
+    dx, dy, dt = u
+    qx, qy, qt = q
+    c, s = math.cos(T), math.sin(T)
+    a, b = -s * dx - c * dy, c * dx - s * dy
+    cc, ss, cs = c * c, s * s, c * s
+    return (
+        a,
+        b,
+        X + b,
+        Y - a,
+        _PI - (_PI - T - dt) % _TWO_PI,
+        p00 + 2.0 * a * p02 + a * a * p22 + cc * qx + ss * qy,
+        p01 + a * p12 + b * p02 + a * b * p22 + cs * (qx - qy),
+        p02 + a * p22,
+        p11 + 2.0 * b * p12 + b * b * p22 + ss * qx + cc * qy,
+        p12 + b * p22,
+        p22 + qt,
+    )
+
+
+def _flags(m: int, position_rows: list, yaw_rows: list) -> np.ndarray:
+    """``(m, 2)`` booleans: the rows of the position (column 0) and of yaw."""
+    flags = np.zeros((m, 2), dtype=bool)
+    flags[position_rows, 0] = True
+    flags[yaw_rows, 1] = True
+    return flags
+
+
+def _buffers(m: int, keep: bool) -> tuple:
+    """NaN lists of the filtered poses and covariance entries of ``m`` rows
+    and, with ``keep``, of the predictions and the Jacobian terms."""
+    nan = math.nan
+    xf = [[nan] * m for _ in range(3)]
+    pf = [[nan] * m for _ in range(6)]
+    if not keep:
+        return xf, pf, None, None, None
+    return (
+        xf,
+        pf,
+        [[nan] * m for _ in range(3)],
+        [[nan] * m for _ in range(6)],
+        [[nan] * m for _ in range(2)],
+    )
+
+
+def _position_reset(k: int, jump, run, resets: list, xp, xf: list) -> None:
+    """Book a position reset at row ``k`` and end the run. For the smoother
+    (``xp`` kept) the jump is an input at the run's start (a translation
+    commutes with the motion), not an error it would spread over the rows
+    before it: the run's predictions (and its filtered poses before ``k``)
+    move by ``jump``."""
+    resets.append(k)
+    if xp is not None:
+        jx, jy = jump
+        for j in (int(row) for *_, row in run):
+            xp[0][j], xp[1][j] = xp[0][j] + jx, xp[1][j] + jy
+            if j < k:
+                xf[0][j], xf[1][j] = xf[0][j] + jx, xf[1][j] + jy
+    run.clear()
+
+
+def _position_gain(x, p, inverse, vx: float, vy: float, w: float) -> tuple:
+    """State and covariance entries after the position update with the
+    innovation ``(vx, vy)``, its inverse covariance entries and weight ``w``."""
+    X, Y, T = x
+    p00, p01, p02, p11, p12, p22 = p
+    i00, i01, i11 = inverse
+    k00, k01 = (p00 * i00 + p01 * i01) * w, (p00 * i01 + p01 * i11) * w
+    k10, k11 = (p01 * i00 + p11 * i01) * w, (p01 * i01 + p11 * i11) * w
+    k20, k21 = (p02 * i00 + p12 * i01) * w, (p02 * i01 + p12 * i11) * w
+    return (
+        X + (k00 * vx + k01 * vy),
+        Y + (k10 * vx + k11 * vy),
+        _PI - (_PI - T - k20 * vx - k21 * vy) % _TWO_PI,
+        p00 - (k00 * p00 + k01 * p01),
+        p01 - (k00 * p01 + k01 * p11),
+        p02 - (k00 * p02 + k01 * p12),
+        p11 - (k10 * p01 + k11 * p11),
+        p12 - (k10 * p02 + k11 * p12),
+        p22 - (k20 * p02 + k21 * p12),
+    )
+
+
+def _yaw_gain(x, p, st: float, vt: float, w: float) -> tuple:
+    """State and covariance entries after the yaw update with the wrapped
+    innovation ``vt``, its variance ``st`` and weight ``w``."""
+    X, Y, T = x
+    p00, p01, p02, p11, p12, p22 = p
+    k0, k1, k2 = p02 / st * w, p12 / st * w, p22 / st * w
+    return (
+        X + k0 * vt,
+        Y + k1 * vt,
+        _PI - (_PI - T - k2 * vt) % _TWO_PI,
+        p00 - k0 * p02,
+        p01 - k0 * p12,
+        p02 - k0 * p22,
+        p11 - k1 * p12,
+        p12 - k1 * p22,
+        p22 - k2 * p22,
     )
 
 

@@ -37,20 +37,18 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from .. import geometry
-from .._angles import quat_to_yaw
 from .._compat import NewParametersLoadAsDefaults
-from .._validation import (
-    QUAT_FIELDS,
+from ..base import FrameTransformerMixin
+from ..exceptions import ParameterError, RecordingError
+from ..recording import (
     STAMP,
     column,
     is_range_field,
     laser_topics,
-    require_columns,
     split_column,
+    synced_poses,
     topic_columns,
 )
-from ..exceptions import ConfigError, RecordingError
-from ..preprocessing._base import FrameTransformerMixin
 from ._registration import ScanToLocalMap, _backend
 
 __all__ = ["INCREMENT_FIELDS", "MATCH_TOPIC", "ScanMatcher", "odometry_poses"]
@@ -58,11 +56,10 @@ __all__ = ["INCREMENT_FIELDS", "MATCH_TOPIC", "ScanMatcher", "odometry_poses"]
 INCREMENT_FIELDS = ("dx", "dy", "dyaw")
 MATCH_TOPIC = "match"
 
-def odometry_poses(X: pd.DataFrame, topic: str = "odom") -> np.ndarray:
-    """``(n, 3)`` odometry poses ``x, y, yaw`` (radians) of a synchronized frame.
 
-    Reads ``{topic}.x``, ``{topic}.y`` and ``{topic}.yaw`` or the quaternion
-    ``{topic}.qx … qw``.
+def odometry_poses(X: pd.DataFrame, topic: str = "odom") -> np.ndarray:
+    """``(n, 3)`` odometry poses ``x, y, yaw`` (radians) of a synchronized frame
+    (:func:`seq2seq_pose.recording.synced_poses`, under the matcher's name).
 
     Examples
     --------
@@ -73,26 +70,7 @@ def odometry_poses(X: pd.DataFrame, topic: str = "odom") -> np.ndarray:
     >>> odometry_poses(X).round(4).tolist()
     [[0.0, 0.0, 0.0], [1.0, 0.0, 3.1416]]
     """
-    xy = [column(topic, "x"), column(topic, "y")]
-    require_columns(X, xy, "ScanMatcher input")
-    if column(topic, "yaw") in X.columns:
-        yaw = X[column(topic, "yaw")].to_numpy(np.float64)
-    else:
-        quat = [column(topic, q) for q in QUAT_FIELDS]
-        if not all(q in X.columns for q in quat):
-            raise RecordingError(
-                f"odometry topic {topic!r}: needs a '{topic}.yaw' column or the "
-                f"quaternion {quat} in the synchronized frame"
-            )
-        yaw = quat_to_yaw(*(X[q].to_numpy(np.float64) for q in quat))
-    poses = np.column_stack([X[xy].to_numpy(np.float64), yaw])
-    bad = ~np.isfinite(poses).all(axis=1)
-    if bad.any():
-        raise RecordingError(
-            f"odometry topic {topic!r}: {int(bad.sum())} non-finite pose(s) in "
-            f"the synchronized frame, first at row {int(np.flatnonzero(bad)[0])}"
-        )
-    return poses
+    return synced_poses(X, topic)
 
 
 def _beams(columns, topic: str) -> list[str]:
@@ -108,7 +86,7 @@ def _mount(mount) -> np.ndarray:
         return np.zeros(3)
     value = np.asarray(mount, np.float64)
     if value.shape != (3,) or not np.isfinite(value).all():
-        raise ConfigError(
+        raise ParameterError(
             f"ScanMatcher: mount must be 3 finite numbers (x, y, yaw); got {mount!r}"
         )
     return value
@@ -295,7 +273,7 @@ class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstima
                 f"SyncTopics), got {type(X).__name__}"
             )
         if len(self.max_correction) != 2:
-            raise ConfigError(
+            raise ParameterError(
                 "ScanMatcher: max_correction must be (metres, radians); got "
                 f"{self.max_correction!r}"
             )

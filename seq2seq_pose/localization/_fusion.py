@@ -58,9 +58,7 @@ class FusionRun:
         is a gross error, a motion a few sigmas off is not.
     """
 
-    def __init__(
-        self, noise, start, points_of, localizer=None, loops=None, robust=3.0
-    ):
+    def __init__(self, noise, start, points_of, localizer=None, loops=None, robust=3.0):
         self.noise, self.points_of = noise, points_of
         self.localizer, self.loops = localizer, loops
         self.robust = robust

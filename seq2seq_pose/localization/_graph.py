@@ -21,9 +21,7 @@ def _gtsam():
     try:
         import gtsam
     except ImportError as exc:  # pragma: no cover - gtsam is a dependency
-        raise ConfigError(
-            "the pose graph needs GTSAM (pip install gtsam)"
-        ) from exc
+        raise ConfigError("the pose graph needs GTSAM (pip install gtsam)") from exc
     return gtsam
 
 

@@ -122,9 +122,7 @@ def fit_motion_noise(steps, truth, valid=None, cap=10.0, constant=False):
     n = len(steps)
     valid = np.ones(n, bool) if valid is None else np.asarray(valid, bool)
     rows, err_t, err_r = [], [], []
-    motion = np.column_stack(
-        [np.hypot(steps[:, 0], steps[:, 1]), np.abs(steps[:, 2])]
-    )
+    motion = np.column_stack([np.hypot(steps[:, 0], steps[:, 1]), np.abs(steps[:, 2])])
     for w in _STRETCHES:
         for a in range(0, n - w, w):
             b = a + w

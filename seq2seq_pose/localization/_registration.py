@@ -22,9 +22,10 @@ import numpy as np
 from .. import geometry
 from ..exceptions import ConfigError
 
-__all__ = ["ScanToLocalMap", "ScanToMap", "map_points", "scan_points"]
+__all__ = ["MIN_POINTS", "ScanToLocalMap", "ScanToMap", "map_points"]
 
 MIN_POINTS = 20  # fewer valid beams than this: too little to register
+
 
 def _backend():
     try:

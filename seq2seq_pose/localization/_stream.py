@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import geometry
-from ..exceptions import ConfigError, RecordingError
+from ..exceptions import ParameterError, RecordingError
 from ._registration import ScanToLocalMap
 
 __all__ = ["TrackerStream"]
@@ -61,7 +61,7 @@ class TrackerStream:
     def __init__(self, tracker, start):
         method = tracker.method_
         if method.name == "network":
-            raise ConfigError(
+            raise ParameterError(
                 "PoseTracker.stream: the 'network' candidate reads windows of "
                 "rows; predict offline, or refit with other candidates"
             )
@@ -70,9 +70,11 @@ class TrackerStream:
         self.matcher = tracker.matcher_
         self.n_beams = None
         if self.matcher is not None:
-            beams = [c for c in tracker.feature_names_in_ if str(c).startswith(
-                f"{self.matcher.scan_}.range_"
-            )]
+            beams = [
+                c
+                for c in tracker.feature_names_in_
+                if str(c).startswith(f"{self.matcher.scan_}.range_")
+            ]
             self.n_beams = len(beams)
         self._map = None  # built on the first scan
         self.reset()

@@ -27,9 +27,9 @@ from sklearn.utils.validation import check_is_fitted
 
 from .. import geometry
 from .._compat import NewParametersLoadAsDefaults
-from .._validation import STAMP
 from .._warnings import warn
-from ..exceptions import ConfigError, DataWarning, RecordingError
+from ..exceptions import DataWarning, ParameterError, RecordingError
+from ..recording import STAMP, motion_between
 from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
@@ -45,29 +45,9 @@ _GRAPHS = {"graph": True, "graph without map": False}  # name -> uses the map
 _HARM_FLOOR = (0.001, 0.01)
 
 
-def odometry_between(odometry: pd.DataFrame, t0: float, t1: float) -> np.ndarray:
-    """Body-frame motion ``(dx, dy, dyaw)`` of an odometry topic from ``t0`` to ``t1``.
-
-    The topic (``stamp, x, y`` and ``yaw`` or a quaternion) is interpolated
-    linearly, yaw unwrapped, and held at its ends.
-
-    Examples
-    --------
-    >>> import pandas as pd
-    >>> odom = pd.DataFrame({"stamp": [0.0, 1.0], "x": [0.0, 1.0], "y": 0.0,
-    ...                      "yaw": [0.0, 0.0]})
-    >>> odometry_between(odom, 0.0, 0.5).tolist()
-    [0.5, 0.0, 0.0]
-    """
-    from ..io._ground_truth import pose_frame_of
-
-    poses = pose_frame_of(odometry, "odometry")
-    stamps = poses[STAMP].to_numpy(np.float64)
-    values = poses[["x", "y", "yaw"]].to_numpy(np.float64, copy=True)
-    values[:, 2] = np.unwrap(values[:, 2])
-    at = np.column_stack([np.interp([t0, t1], stamps, v) for v in values.T])
-    return geometry.relative(at[0], at[1])
-
+# The body-frame motion of an odometry topic between two stamps, under the
+# name of earlier releases (the data model's home is seq2seq_pose.recording).
+odometry_between = motion_between
 
 
 class PoseTracker(
@@ -235,12 +215,12 @@ class PoseTracker(
             names = list(self.candidates)
         unknown = [c for c in names if c not in known]
         if unknown or not names:
-            raise ConfigError(
+            raise ParameterError(
                 f"PoseTracker: candidates must be a non-empty subset of "
                 f"{known}; got {self.candidates!r}"
             )
         if "network" in names and self.network is None:
-            raise ConfigError(
+            raise ParameterError(
                 "PoseTracker: the 'network' candidate needs network=... (e.g. "
                 "pipelines.make_motion_pipeline())"
             )
@@ -250,7 +230,7 @@ class PoseTracker(
         """``(label, matcher)`` pairs: the names given, or ``matcher j``."""
         if self.matchers is not None:
             if self.matcher is not None:
-                raise ConfigError(
+                raise ParameterError(
                     "PoseTracker: give matchers=[(name, ScanMatcher), ...] or "
                     "matcher=..., not both"
                 )
@@ -259,7 +239,7 @@ class PoseTracker(
                 isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str)
                 for p in pairs
             ):
-                raise ConfigError(
+                raise ParameterError(
                     "PoseTracker: matchers must be a non-empty list of (name, "
                     f"ScanMatcher) pairs; got {self.matchers!r}"
                 )
@@ -269,7 +249,7 @@ class PoseTracker(
             return [("matcher 0", ScanMatcher())]
         if isinstance(self.matcher, (list, tuple)):
             if not self.matcher:
-                raise ConfigError("PoseTracker: matcher=[] names no scan matcher")
+                raise ParameterError("PoseTracker: matcher=[] names no scan matcher")
             return [(f"matcher {j}", m) for j, m in enumerate(self.matcher)]
         return [("matcher 0", self.matcher)]
 
@@ -283,7 +263,12 @@ class PoseTracker(
                 map_distance=self.map_distance,
             )
         return _Method(
-            name, self.window, self.alpha, self.horizons, self.network, self.map_distance
+            name,
+            self.window,
+            self.alpha,
+            self.horizons,
+            self.network,
+            self.map_distance,
         )
 
     def _data(self, X, matcher=None) -> dict:
@@ -367,7 +352,9 @@ class PoseTracker(
         for name in dict.fromkeys(["odometry", *names]):  # the reference first
             uses = range(len(pairs)) if name in NEEDS_MATCHING else [0]
             for j in uses:
-                label = name if name not in NEEDS_MATCHING else f"{name} ({pairs[j][0]})"
+                label = (
+                    name if name not in NEEDS_MATCHING else f"{name} ({pairs[j][0]})"
+                )
                 if len(pairs) == 1 and name in NEEDS_MATCHING and self.matchers is None:
                     label = name  # one unnamed matcher: the label of old releases
                 options[label] = (name, j)
@@ -453,7 +440,8 @@ class PoseTracker(
         for label in self.cv_results_:
             r = self.cv_results_[label]
             r["harmless"] = all(
-                r["trans_m"].get(h, np.inf) <= (1 + tol) * reference["trans_m"][h] + floor_m
+                r["trans_m"].get(h, np.inf)
+                <= (1 + tol) * reference["trans_m"][h] + floor_m
                 and r["rot_deg"].get(h, np.inf)
                 <= (1 + tol) * reference["rot_deg"][h] + floor_deg
                 for h in reference["trans_m"]
@@ -550,7 +538,9 @@ class PoseTracker(
             start = odometry_poses(X.iloc[:1], self.odometry)[0]
         start = np.asarray(start, np.float64).reshape(3)
         if not np.isfinite(start).all():
-            raise RecordingError(f"PoseTracker.predict: start pose {start} is not finite")
+            raise RecordingError(
+                f"PoseTracker.predict: start pose {start} is not finite"
+            )
         data = self._data(X, self.matcher_)
         rows = np.arange(len(X))
         if isinstance(self.method_, GraphCandidate):

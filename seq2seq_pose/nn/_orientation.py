@@ -11,19 +11,16 @@ from sklearn.base import _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .._validation import group_codes
 from .._warnings import external_stacklevel
-from ._modules import StackedLSTM
-from ._net import (
-    NeuralRegressor,
-    RowDataset,
-    as_tensor,
+from ..recording import group_codes
+from ._checks import (
     check_finite,
     check_positive_ints,
     name_non_numeric,
     refuse_bools,
-    window_index,
 )
+from ._modules import StackedLSTM
+from ._net import NeuralRegressor, RowDataset, as_tensor, window_index
 
 
 class LSTMOrientationRegressor(NeuralRegressor):
