@@ -24,6 +24,7 @@ from ._noise import (
     step_sigmas,
 )
 from ._registration import ScanToLocalMap, ScanToMap, map_points
+from ._scores import anchor_spacing
 from ._stream import TrackerStream
 from ._tracker import CANDIDATES, PoseTracker, odometry_between, relation_score
 
@@ -42,6 +43,7 @@ __all__ = [
     "ScanToLocalMap",
     "ScanToMap",
     "TrackerStream",
+    "anchor_spacing",
     "fit_motion_noise",
     "fit_noise_models",
     "fit_pose_noise",

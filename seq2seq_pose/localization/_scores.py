@@ -6,7 +6,7 @@ import numpy as np
 
 from .. import geometry
 
-__all__ = ["relation_score"]
+__all__ = ["anchor_spacing", "relation_score"]
 
 
 def relation_score(
@@ -65,3 +65,60 @@ def relation_score(
         "trans_m": trans,
         "rot_deg": {h: float(np.degrees(r)) for h, r in rot.items()},
     }
+
+
+def anchor_spacing(stamps, odometry, truth, tolerance=1e-3) -> float:
+    """Seconds between the corrected poses of a target anchored on the odometry.
+
+    A dense target made by anchoring the odometry on sparse corrected poses
+    (:func:`seq2seq_pose.io.anchor_odometry`, the Freiburg logs' targets) turns
+    like the odometry plus a correction spread evenly in time between two
+    anchors: the rate of its heading's difference from the odometry's is
+    constant between anchors. Over horizons shorter than their spacing such a
+    target is the odometry itself, and can only favour it.
+
+    Parameters
+    ----------
+    stamps : array-like of shape (n,)
+        Stamps (s) of the rows.
+    odometry : array-like of shape (n, 3)
+        Odometry increments of the rows.
+    truth : array-like of shape (n, 3)
+        Target poses of the rows.
+    tolerance : float, default=1e-3
+        Rad/s within which two rows' rates count as the same.
+
+    Returns
+    -------
+    spacing : float
+        The median time between changes of that rate, where most rows keep
+        it (an anchored target); 0 otherwise (a target measured on its own).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(100.0)
+    >>> odom = np.zeros((100, 3))
+    >>> truth = np.zeros((100, 3))  # a correction rate that changes every 10 s
+    >>> rates = np.repeat(np.random.default_rng(0).normal(0, 0.01, 10), 10)
+    >>> truth[1:, 2] = np.cumsum(rates[1:])
+    >>> anchor_spacing(t, odom, truth)
+    10.0
+    >>> anchor_spacing(t, odom, np.random.default_rng(0).normal(size=(100, 3)))
+    0.0
+    """
+    t = np.asarray(stamps, np.float64)
+    odometry = np.asarray(odometry, np.float64)
+    truth = np.asarray(truth, np.float64)
+    if len(t) < 10:
+        return 0.0
+    turn = geometry.wrap_angle(np.diff(truth[:, 2]) - odometry[1:, 2])
+    dt = np.diff(t)
+    rate = turn / np.where(dt > 0, dt, np.inf)
+    same = np.abs(np.diff(rate)) <= tolerance
+    if same.mean() < 0.5:
+        return 0.0
+    changes = np.flatnonzero(~same) + 1
+    if len(changes) < 3:
+        return float(t[-1] - t[0])
+    return float(np.median(np.diff(t[changes])))

@@ -34,7 +34,7 @@ from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
 from ._noise import fit_noise_models, fit_pose_noise
-from ._scores import relation_score
+from ._scores import anchor_spacing, relation_score
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
@@ -85,7 +85,10 @@ class PoseTracker(
         (twice its sigma, estimated on the training span: a dense ground
         truth that follows the odometry between sparse corrections favours
         the odometry by that much; at least 1 mm and 0.01°); else the best
-        candidate that is, down to the odometry itself.
+        candidate that is, down to the odometry itself. Horizons shorter than
+        the spacing of an anchored target's corrected poses
+        (:func:`~seq2seq_pose.localization.anchor_spacing`) are reported but
+        not judged: there the target is the odometry.
     window : int, default=25
         Rows per block in the fit of the linear corrections.
     alpha : float, default=1e-3
@@ -112,6 +115,9 @@ class PoseTracker(
         Per candidate: ``score`` (mean), ``fold_scores``, ``trans_m`` and
         ``rot_deg`` per horizon (mean over the folds), ``harmless``
         (no worse than the odometry at every horizon) and ``folds``.
+    target_spacing_ : float
+        Seconds between the corrected poses of an anchored target (0: the
+        target is measured at every row).
     target_noise_ : ndarray of shape (2,)
         Sigmas (m per axis, rad) of the targets' own noise, estimated on the
         training span (:func:`~seq2seq_pose.localization.fit_noise_models`).
@@ -368,6 +374,7 @@ class PoseTracker(
         if "odometry" not in names:
             options.pop("odometry")
         self.target_noise_ = self._target_noise(data[0], truth)
+        self.target_spacing_ = anchor_spacing(stamps, data[0]["odom"], truth)
         label = self._select(options)
         name, j = options[label]
         learned = _learned_noise(residuals[j])
@@ -437,6 +444,10 @@ class PoseTracker(
         tol = self.harm_tolerance
         floor_m = max(_HARM_FLOOR[0], 2 * self.target_noise_[0])
         floor_deg = max(_HARM_FLOOR[1], np.degrees(2 * self.target_noise_[1]))
+        # Horizons shorter than an anchored target's spacing compare with the
+        # odometry itself: they cannot show harm (the longest always counts).
+        judged = [h for h in reference["trans_m"] if h > self.target_spacing_]
+        judged = judged or [max(reference["trans_m"])]
         for label in self.cv_results_:
             r = self.cv_results_[label]
             r["harmless"] = all(
@@ -444,7 +455,7 @@ class PoseTracker(
                 <= (1 + tol) * reference["trans_m"][h] + floor_m
                 and r["rot_deg"].get(h, np.inf)
                 <= (1 + tol) * reference["rot_deg"][h] + floor_deg
-                for h in reference["trans_m"]
+                for h in judged
             )
         harmless = [c for c in options if self.cv_results_[c]["harmless"]]
         if not harmless:  # only when the odometry itself is not a candidate
@@ -492,6 +503,7 @@ class PoseTracker(
             summary["validation_loops"] = len(residuals["loop"])
             summary["validation_map_registrations"] = len(residuals["map"])
             summary["target_noise"] = [float(v) for v in self.target_noise_]
+            summary["target_spacing_s"] = float(self.target_spacing_)
         if self.cv_results_:
             kept, odo = self.cv_results_[self.selected_], self.cv_results_["odometry"]
             summary["by_horizon"] = {
