@@ -228,7 +228,9 @@ def class_paths(tree) -> set[str]:
         if isinstance(node, list):
             stack.extend(node)
         elif isinstance(node, dict):
-            if node.get("$") in ("object", "type") and isinstance(node.get("class"), str):
+            if node.get("$") in ("object", "type") and isinstance(
+                node.get("class"), str
+            ):
                 found.add(node["class"])
             stack.extend(node.values())
     return found
@@ -282,7 +284,9 @@ def decode(tree, array: Callable[[str], np.ndarray], resolve: Callable[[str], ty
                 raise Malformed("an object array without a valid shape")
             flat = [build(v) for v in items(node, kind)]
             if len(flat) != math.prod(shape):
-                raise Malformed(f"an object array of shape {shape} with {len(flat)} items")
+                raise Malformed(
+                    f"an object array of shape {shape} with {len(flat)} items"
+                )
             out = np.empty(len(flat), dtype=object)
             out[:] = flat
             return out.reshape(shape)

@@ -703,8 +703,7 @@ def _load_bundle(path) -> dict:
     from .persistence import load_model, read_metadata
 
     path = Path(path)
-    if not path.is_file():
-        raise CommandError(f"{path}: no such model file")
+    # load_model names the cause: missing, a FIFO, a directory, unreadable ...
     model = load_model(path)  # refuses pickles and untrusted classes
     user = read_metadata(path).get("user") or {}
     topics = user.get("topics")

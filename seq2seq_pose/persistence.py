@@ -5,19 +5,35 @@ downloaded with a dataset, or attached to a bug report, is a program. The
 format written here is a zip holding
 
 ``metadata.json``
-    format name, the versions of seq2seq_pose, torch, scikit-learn, skorch,
-    numpy and skops that wrote it, the class path of every object inside and
-    the caller's own metadata (the CLI keeps its topic names there);
-``model.skops``
-    the fitted estimator in the :mod:`skops.io` format: a JSON schema of the
-    objects plus numpy arrays, loaded without pickle. The networks of the
-    neural estimators are stored as their weights (numpy arrays), module class
-    and keyword arguments, and rebuilt on load.
+    format name and version, the versions of seq2seq_pose, torch,
+    scikit-learn, skorch, numpy and skops that wrote it, the class path of
+    every object inside and the caller's own metadata (the CLI keeps its
+    topic names there);
+``model.json`` and ``arrays/N.npy`` (format version 2)
+    the fitted estimator as plain data (:mod:`seq2seq_pose._plain`): each
+    object's class path and state (its parameters and fitted attributes) as
+    JSON, numpy arrays as ``.npy`` files. Loading it needs no skops, so a
+    saved model loads in the time its own classes take to import;
+``model.skops`` (format version 1)
+    the fitted estimator in the :mod:`skops.io` format, written for models
+    holding objects the plain format cannot (a function, an object with its
+    own pickling), and by seq2seq_pose before the plain format. Both load.
 
-:func:`~seq2seq_pose.load_model` only constructs the classes of
-scikit-learn and numpy that skops trusts and the ones named in
-``TRUSTED_TYPES`` (this library's own estimators, modules and losses); a
-file naming anything else is refused.
+The networks of the neural estimators are stored as their weights (numpy
+arrays), module class and keyword arguments, and rebuilt on load.
+
+:func:`~seq2seq_pose.load_model` only constructs the classes named in
+``TRUSTED_TYPES`` (this library's own estimators, modules and losses) and
+scikit-learn's estimators (and, in a skops payload, what skops trusts); a
+file naming anything else is refused before any object is built.
+
+A model file is checked before anything in it is inflated: its entries, their
+sizes in all, entries that share data, and the size of its JSON are bounded
+(``MAX_ENTRIES``, ``MAX_TOTAL_BYTES``, ``MAX_SCHEMA_BYTES`` ...), so a zip
+bomb is refused in a moment instead of exhausting memory, while any file that
+:func:`~seq2seq_pose.save_model` writes loads. The files are reproducible:
+saving the same fitted model twice gives the same bytes (fixed member times
+and order, sorted keys), so a file's hash identifies its model.
 
 Examples
 --------
@@ -29,38 +45,53 @@ Examples
 SelectColumns(features=['odom.x'])
 >>> read_metadata(path)["user"]
 {'run': 1}
+>>> read_metadata(path)["format_version"]
+2
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import io
 import json
 import os
 import stat
+import struct
+import sys
 import warnings
 import zipfile
 import zlib
 from pathlib import Path
 
+from . import _plain
 from ._version import __version__
 from ._warnings import external_stacklevel
 from .exceptions import ReaderError
 
 FORMAT = "seq2seq_pose.model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # what save_model writes (1 where a model needs skops)
+READ_VERSIONS = (1, 2)
 METADATA = "metadata.json"
-PAYLOAD = "model.skops"
+PAYLOAD = "model.skops"  # format version 1
+STATE = "model.json"  # format version 2, beside arrays/N.npy
 
-# What a member of a model file (or of its skops payload) may inflate to,
-# checked on the declared sizes before anything is decompressed: a zip bomb
-# of a few MB inflating to GiBs is refused instead of exhausting memory.
-# zipfile never inflates a member beyond its declared size. A real model's
-# members compress at most ~10:1 (JSON schema) and ~1.1:1 (float weights).
-MAX_MEMBER_BYTES = 1 << 30  # 1 GiB
-MAX_METADATA_BYTES = 16 << 20  # 16 MiB
-MAX_RATIO = 200  # inflated / compressed, for members above RATIO_FLOOR
-RATIO_FLOOR = 1 << 20
-MAX_MEMBERS = 100_000
+# Caps checked on the declared sizes before anything is inflated (zipfile
+# never inflates an entry beyond its declared size). They bound what a file
+# in all may inflate to, not the ratio of one entry, so a degenerate but valid
+# model (a scaler fitted on zeros: arrays that compress 1000:1) loads, while
+# a few MB that would inflate to GiBs, or one entry referenced 3000 times by
+# the central directory, is refused at once.
+MAX_ENTRIES = 10_000  # a model holds a few per array
+MAX_MEMBER_BYTES = 1 << 30  # 1 GiB, one entry
+MAX_METADATA_BYTES = 8 << 20  # metadata.json
+MAX_SCHEMA_BYTES = 8 << 20  # model.json, or the skops schema.json
+# All entries together (the skops payload's inner ones too): at most
+# TOTAL_FLOOR, or TOTAL_RATIO times the file's size, and never MAX_TOTAL_BYTES.
+# Real models inflate about 1.1 times (float arrays) to 10 times (JSON).
+TOTAL_FLOOR = 128 << 20
+TOTAL_RATIO = 20
+MAX_TOTAL_BYTES = 4 << 30
 
 # The classes besides skops' defaults (scikit-learn, numpy, scipy, builtins)
 # that a model file may construct: this library's own code. Listed one by one
@@ -165,21 +196,71 @@ def _renamed(payload: bytes) -> bytes:
     return out.getvalue()
 
 
-def _versions() -> dict[str, str]:
-    import numpy
-    import sklearn
-    import skops
-    import skorch
-    import torch
+def _entry(name: str) -> zipfile.ZipInfo:
+    """A zip entry with fixed time and attributes: the same bytes each save."""
+    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.create_system = 3
+    info.external_attr = 0o644 << 16
+    return info
 
-    return {
-        "seq2seq_pose": __version__,
-        "torch": torch.__version__,
-        "sklearn": sklearn.__version__,
-        "skorch": skorch.__version__,
-        "numpy": numpy.__version__,
-        "skops": skops.__version__,
-    }
+
+def _zip(members: dict[str, bytes]) -> bytes:
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as archive:
+        for name, data in members.items():
+            archive.writestr(_entry(name), data, compresslevel=6)
+    return out.getvalue()
+
+
+def _reproducible_skops(payload: bytes) -> bytes:
+    """A skops payload with its object ids and array names (``id()`` of the
+    writing process) numbered in order of appearance, and fixed entry times:
+    the same model gives the same bytes."""
+    with zipfile.ZipFile(io.BytesIO(payload)) as inner:
+        members = {name: inner.read(name) for name in inner.namelist()}
+    schema = json.loads(members.pop("schema.json"))
+    ids: dict = {}
+    files: dict = {}
+
+    def walk(node):
+        if isinstance(node, dict):
+            if type(node.get("__id__")) is int:
+                node["__id__"] = ids.setdefault(node["__id__"], len(ids))
+            name = node.get("file")
+            if isinstance(name, str) and name in members:
+                node["file"] = files.setdefault(name, f"{len(files)}.npy")
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(schema)
+    out = {"schema.json": json.dumps(schema, indent=2).encode("utf-8")}
+    out.update((new, members[old]) for old, new in files.items())
+    out.update((name, data) for name, data in members.items() if name not in files)
+    return _zip(out)
+
+
+def _versions() -> dict[str, str]:
+    """The versions of the packages a model file depends on, read from their
+    installed metadata (importing torch only to ask would take seconds)."""
+    from importlib import metadata
+
+    versions = {"seq2seq_pose": __version__}
+    for key, dist in (
+        ("torch", "torch"),
+        ("sklearn", "scikit-learn"),
+        ("skorch", "skorch"),
+        ("numpy", "numpy"),
+        ("skops", "skops"),
+    ):
+        try:
+            versions[key] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            versions[key] = "not installed"
+    return versions
 
 
 def _class_paths(schema: dict) -> list[str]:
@@ -200,6 +281,87 @@ def _class_paths(schema: dict) -> list[str]:
     return sorted(found)
 
 
+def _import_class(path: str):
+    """The class ``path`` names (``module.Class``), or None."""
+    import importlib
+
+    module, _, name = path.rpartition(".")
+    if not module or not name.isidentifier():
+        return None
+    try:
+        found = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError, TypeError):
+        return None
+    return found if isinstance(found, type) else None
+
+
+def _sklearn_estimator(path: str):
+    """The scikit-learn estimator class ``path`` names, or None: defined
+    there (not imported into it), a subclass of ``BaseEstimator``."""
+    if not path.startswith("sklearn.") or path.count(".") < 2:
+        return None
+    cls = _import_class(path)
+    if cls is None or _plain.class_path(cls) != path:
+        return None
+    from sklearn.base import BaseEstimator
+
+    return cls if issubclass(cls, BaseEstimator) else None
+
+
+def _trusted_class(path: str):
+    """The class of a trusted class path (``TRUSTED_TYPES`` or a scikit-learn
+    estimator), or None."""
+    path = RENAMED_TYPES.get(path, path)
+    if path in TRUSTED_TYPES:
+        return _import_class(path)
+    return _sklearn_estimator(path)
+
+
+def _allowed(cls: type) -> bool:
+    """Whether the plain format may store ``cls``: what loading trusts."""
+    path = _plain.class_path(cls)
+    return path in TRUSTED_TYPES or (
+        path.startswith("sklearn.") and _sklearn_estimator(path) is cls
+    )
+
+
+def _plain_members(model) -> tuple[dict[str, bytes], list[str]]:
+    """The entries of format version 2 and the class paths they name;
+    :class:`~seq2seq_pose._plain.Unsupported` if the model holds an object
+    the plain format cannot."""
+    net = sys.modules.get("seq2seq_pose.nn._net")  # a network needs torch
+    token = net.PLAIN_STATE.set(True) if net is not None else None
+    try:
+        tree, arrays = _plain.encode(model, _allowed)
+    finally:
+        if token is not None:
+            net.PLAIN_STATE.reset(token)
+    try:
+        text = json.dumps({"root": tree}, allow_nan=True)
+    except (TypeError, ValueError) as exc:  # pragma: no cover - encode checks
+        raise _plain.Unsupported(str(exc)) from None
+    members = {STATE: text.encode("utf-8")}
+    members.update((name, _plain.npy_bytes(a)) for name, a in arrays.items())
+    return members, sorted(_plain.class_paths(tree))
+
+
+def _skops_members(model) -> tuple[dict[str, bytes], list[str]]:
+    """The entry of format version 1 (a skops payload) and its class paths."""
+    import skops.io
+
+    from .nn._net import PLAIN_STATE
+
+    token = PLAIN_STATE.set(True)
+    try:
+        payload = skops.io.dumps(model)
+    finally:
+        PLAIN_STATE.reset(token)
+    payload = _reproducible_skops(payload)
+    with zipfile.ZipFile(io.BytesIO(payload)) as inner:
+        schema = json.loads(inner.read("schema.json"))
+    return {PAYLOAD: payload}, _class_paths(schema)
+
+
 def save_model(
     model, path, *, metadata: dict | None = None, overwrite: bool = False
 ) -> None:
@@ -207,6 +369,7 @@ def save_model(
 
     The file is written beside ``path`` and renamed into place once complete:
     a failure part-way (a full disk, Ctrl-C) leaves the old file, or nothing.
+    Saving the same fitted model twice writes the same bytes.
 
     Parameters
     ----------
@@ -220,69 +383,149 @@ def save_model(
         :func:`~seq2seq_pose.persistence.read_metadata` (``["user"]``).
     overwrite : bool, default=False
         Replace an existing file; without it, an existing ``path`` raises
-        ``FileExistsError`` (before anything is serialized).
-    """
-    import skops.io
+        ``FileExistsError`` (before anything is serialized), and so does a
+        file that appeared at ``path`` while the model was serialized.
 
+    Examples
+    --------
+    >>> import hashlib, tempfile, pathlib
+    >>> from seq2seq_pose import SelectColumns
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> for name in ("a.zip", "b.zip"):
+    ...     save_model(SelectColumns(features=["odom.x"]), folder / name)
+    >>> (folder / "a.zip").read_bytes() == (folder / "b.zip").read_bytes()
+    True
+    """
     from ._atomic import atomic_write, check_target
 
     check_target(path, overwrite=overwrite, owner="save_model")
-
-    from .nn._net import PLAIN_STATE
-
-    token = PLAIN_STATE.set(True)
     try:
-        payload = skops.io.dumps(model)
-    finally:
-        PLAIN_STATE.reset(token)
-    with zipfile.ZipFile(io.BytesIO(payload)) as inner:
-        schema = json.loads(inner.read("schema.json"))
+        user = json.loads(json.dumps(metadata or {}))
+    except (TypeError, ValueError) as exc:
+        raise TypeError(
+            f"save_model: metadata must be JSON-serializable: {exc}"
+        ) from None
+    try:
+        members, classes = _plain_members(model)
+        version = FORMAT_VERSION
+    except _plain.Unsupported:
+        # An object that only skops can write (a function, an object with
+        # its own pickling): the format of version 1, which loads as before.
+        members, classes = _skops_members(model)
+        version = 1
     info = {
         "format": FORMAT,
-        "format_version": FORMAT_VERSION,
+        "format_version": version,
         "versions": _versions(),
         "class": f"{type(model).__module__}.{type(model).__qualname__}",
-        "classes": _class_paths(schema),
-        "user": metadata or {},
+        "classes": classes,
+        "user": user,
     }
     try:
-        text = json.dumps(info, indent=2)
-    except TypeError as exc:
+        text = json.dumps(info, indent=2, sort_keys=True)
+    except TypeError as exc:  # keys of mixed types
         raise TypeError(f"save_model: metadata must be JSON-serializable: {exc}")
+    data = _zip({METADATA: text.encode("utf-8"), **members})
     with atomic_write(path, "wb", overwrite=overwrite, owner="save_model") as fh:
-        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr(METADATA, text)
-            archive.writestr(PAYLOAD, payload)
+        view = memoryview(data)
+        for start in range(0, len(view), 1 << 20):
+            fh.write(view[start : start + (1 << 20)])
 
 
 def _mib(n: int) -> str:
     return f"{n / (1 << 20):.1f} MiB"
 
 
-def _check_members(path, infos, where: str = "") -> None:
-    """Refuse a zip whose members would inflate beyond the caps."""
+def _declared_entries(data: bytes | None, fh=None) -> int | None:
+    """The entry count of a zip's end record, read before zipfile parses its
+    central directory (which costs memory per entry); None if not found."""
+    if fh is not None:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        fh.seek(max(0, size - (1 << 16) - 22))
+        tail = fh.read()
+    else:
+        tail = data[-(1 << 16) - 22 :]
+    at = tail.rfind(b"PK\x05\x06")
+    if at < 0 or len(tail) < at + 22:
+        return None
+    entries = struct.unpack("<H", tail[at + 10 : at + 12])[0]
+    if entries != 0xFFFF or at < 20 or tail[at - 20 : at - 16] != b"PK\x06\x07":
+        return entries
+    offset = struct.unpack("<Q", tail[at - 12 : at - 4])[0]  # the zip64 record
+    if fh is not None:
+        fh.seek(offset)
+        record = fh.read(56)
+    else:
+        record = data[offset : offset + 56]
+    if len(record) < 40 or record[:4] != b"PK\x06\x06":
+        return None
+    return struct.unpack("<Q", record[32:40])[0]
+
+
+class _Budget:
+    """What the entries of a model file, inner ones included, may inflate to
+    in all."""
+
+    def __init__(self, path, size: int):
+        self.path = path
+        self.size = size
+        self.limit = min(MAX_TOTAL_BYTES, max(TOTAL_FLOOR, TOTAL_RATIO * size))
+        self.used = 0
+
+    def spend(self, n: int, where: str) -> None:
+        self.used += n
+        if self.used > self.limit:
+            raise ReaderError(
+                f"{self.path}: its entries{where} would inflate to "
+                f"{_mib(self.used)} or more in all, more than the "
+                f"{_mib(self.limit)} a model file of {_mib(self.size)} may hold "
+                "(real models inflate about 1 to 10 times); refused (a zip bomb?)"
+            )
+
+
+def _check_members(path, infos, budget: _Budget, where: str = "") -> None:
+    """Refuse a zip whose entries would inflate beyond the caps, or that
+    references one entry's data more than once (fan-out)."""
     inside = f" (inside {where})" if where else ""
-    if len(infos) > MAX_MEMBERS:
+    if len(infos) > MAX_ENTRIES:
         raise ReaderError(
             f"{path}: {len(infos)} entries{inside}, more than a model file "
-            f"holds ({MAX_MEMBERS}); refused"
+            f"holds ({MAX_ENTRIES}); refused"
         )
+    names = [i.filename for i in infos]
+    if len(set(names)) != len(names):
+        twice = sorted({n for n in names if names.count(n) > 1})[:3]
+        raise ReaderError(
+            f"{path}: entries{inside} named twice ({twice}), which save_model "
+            "never writes; refused (a zip bomb or a damaged file)"
+        )
+    # Each entry's data lies between its local header and the next entry's:
+    # one that overlaps the next shares its data, which a zip bomb does to
+    # inflate one compressed block many times.
+    spans = sorted(infos, key=lambda i: i.header_offset)
+    for one, two in zip(spans, spans[1:]):
+        end = one.header_offset + 30 + len(one.orig_filename.encode("utf-8"))
+        if end + one.compress_size > two.header_offset:
+            raise ReaderError(
+                f"{path}: entries {one.filename!r} and {two.filename!r}{inside} "
+                "share their data (an entry referenced more than once), which "
+                "save_model never writes; refused (a zip bomb?)"
+            )
     for info in infos:
-        limit = MAX_METADATA_BYTES if info.filename == METADATA else MAX_MEMBER_BYTES
+        if info.filename == METADATA and not where:
+            limit = MAX_METADATA_BYTES
+        elif info.filename in (STATE, "schema.json"):
+            limit = MAX_SCHEMA_BYTES
+        else:
+            limit = MAX_MEMBER_BYTES
         if info.file_size > limit:
             raise ReaderError(
                 f"{path}: entry {info.filename!r}{inside} would inflate to "
                 f"{_mib(info.file_size)}, more than the {_mib(limit)} a model "
                 "file may hold; refused (a zip bomb or not a model file)"
             )
-        ratio = info.file_size / max(info.compress_size, 1)
-        if info.file_size > RATIO_FLOOR and ratio > MAX_RATIO:
-            raise ReaderError(
-                f"{path}: entry {info.filename!r}{inside} would inflate "
-                f"{ratio:.0f} times ({_mib(info.compress_size)} to "
-                f"{_mib(info.file_size)}), more than the {MAX_RATIO} times of "
-                "any real model; refused (a zip bomb?)"
-            )
+        budget.spend(info.file_size, inside)
 
 
 def _check_info(path, info: dict) -> None:
@@ -293,11 +536,12 @@ def _check_info(path, info: dict) -> None:
             f"{path}: metadata.json: format_version must be an integer, got "
             f"{str(version)[:80]!r}"
         )
-    if version != FORMAT_VERSION:
+    if version not in READ_VERSIONS:
+        known = " and ".join(map(str, READ_VERSIONS))
         raise ReaderError(
             f"{path}: model file format_version {version}, this seq2seq_pose "
-            f"{__version__} reads format_version {FORMAT_VERSION} only (written "
-            "by a newer seq2seq_pose, or damaged)"
+            f"{__version__} reads format_version {known} only (written by a "
+            "newer seq2seq_pose, or damaged)"
         )
     expected = {
         "versions": (dict, "a table of package versions"),
@@ -322,66 +566,170 @@ def _check_info(path, info: dict) -> None:
         )
 
 
-def _check_file(path: Path, what: str = "model file") -> None:
-    """A ReaderError unless ``path`` is an existing regular file."""
+_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _open_file(path: Path, what: str = "model file"):
+    """``path`` opened for reading, once it is an existing regular file; a
+    one-line ReaderError naming the cause if not. Never blocks (a FIFO)."""
     try:
-        mode = os.stat(path).st_mode
+        descriptor = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except FileNotFoundError:
+        if os.path.islink(path):
+            raise ReaderError(
+                f"cannot open {what} {path}: a symbolic link to a missing file"
+            ) from None
         raise ReaderError(f"no such {what}: {path}") from None
-    except OSError as exc:  # a symlink loop, no permission, ...
-        raise ReaderError(f"cannot open {what} {path}: {exc.strerror or exc}") from None
-    if not stat.S_ISREG(mode):
-        kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
-        raise ReaderError(f"{path} is {kind} (a FIFO, device ...), not a {what}")
-
-
-def _open(path) -> tuple[dict, bytes] | None:
-    """``(metadata, payload)`` of a safe model file; None if it is not one.
-
-    A file that is one but is damaged, truncated, oversized or has wrong
-    metadata raises a :class:`ReaderError` naming the file and the fault.
-    """
-    _check_file(Path(path))
-    try:
-        if not zipfile.is_zipfile(path):
-            return None
-        with zipfile.ZipFile(path) as archive:
-            infos = archive.infolist()
-            if not {METADATA, PAYLOAD} <= {i.filename for i in infos}:
-                return None
-            _check_members(path, infos)
-            raw = archive.read(METADATA)
-            try:
-                info = json.loads(raw)
-            except RecursionError:
-                raise ReaderError(
-                    f"{path}: metadata.json is nested too deeply to be metadata"
-                ) from None
-            except ValueError:
-                return None
-            if not isinstance(info, dict) or info.get("format") != FORMAT:
-                return None
-            _check_info(path, info)
-            payload = archive.read(PAYLOAD)
-        with zipfile.ZipFile(io.BytesIO(payload)) as inner:
-            _check_members(path, inner.infolist(), where=PAYLOAD)
-    except ReaderError:
-        raise
-    except (
-        zipfile.BadZipFile,
-        zlib.error,
-        EOFError,
-        OSError,
-        ValueError,
-        NotImplementedError,  # an unknown compression method
-        RuntimeError,  # an encrypted entry
-        OverflowError,
-    ) as exc:
+    except PermissionError:
         raise ReaderError(
-            f"{path}: damaged or truncated model file ({type(exc).__name__}: "
-            f"{str(exc)[:200]})"
+            f"cannot read {what} {path}: permission denied (no read permission "
+            "for this user)"
         ) from None
-    return info, payload
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ReaderError(
+                f"cannot open {what} {path}: a loop of symbolic links ({exc.strerror})"
+            ) from None
+        if exc.errno == errno.EISDIR:
+            raise ReaderError(f"{path} is a directory, not a {what}") from None
+        raise ReaderError(f"cannot open {what} {path}: {exc.strerror or exc}") from None
+    mode = os.fstat(descriptor).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(descriptor)
+        kind = next((k for test, k in _KINDS if test(mode)), "a special file")
+        if kind == "a directory":
+            raise ReaderError(f"{path} is a directory, not a {what}")
+        raise ReaderError(f"{path} is {kind}, not a regular file: not a {what}")
+    if hasattr(os, "set_blocking"):
+        os.set_blocking(descriptor, True)
+    return os.fdopen(descriptor, "rb")
+
+
+# The first bytes of the files a pickle / joblib dump starts with: a pickle
+# of protocol 2 or more, or joblib's compressed containers.
+_PICKLE_STARTS = (b"\x80", b"\x78", b"\x1f\x8b", b"BZh", b"\xfd7zXZ", b"\x5d\x00")
+
+
+def _not_a_zip(path, head: bytes, size: int) -> ReaderError | None:
+    """The error for a file that is no zip: None for what may be a pickle
+    (which ``trusted=True`` loads), else what it is."""
+    if size == 0:
+        return ReaderError(
+            f"{path} is empty (0 bytes): not a model file (a write that failed?)"
+        )
+    if head.startswith(b"PK\x03\x04"):
+        return ReaderError(
+            f"{path}: damaged or truncated model file (a zip without its "
+            "central directory: cut short, or not copied in full)"
+        )
+    if head.startswith(_PICKLE_STARTS):
+        return None
+    return ReaderError(
+        f"{path} is not a seq2seq_pose model file (written by save_model)"
+    )
+
+
+class _NotOurs(Exception):
+    """The file is a zip, but not one that save_model writes."""
+
+
+@contextlib.contextmanager
+def _opened(path: Path):
+    """``(metadata, archive)`` of a checked model file, for the caller to read
+    its entries from while the block runs.
+
+    Raises a ReaderError naming the file and the fault when it is missing,
+    not a regular file, damaged, truncated, oversized or has wrong metadata;
+    :class:`_NotOurs` (with the ReaderError to raise, or None for a possible
+    pickle) when it is not a model file at all.
+    """
+    with _open_file(path) as fh:
+        size = os.fstat(fh.fileno()).st_size
+        head = fh.read(8)
+        try:
+            entries = _declared_entries(None, fh)
+            if entries is not None and entries > MAX_ENTRIES:
+                raise ReaderError(
+                    f"{path}: {entries} entries, more than a model file holds "
+                    f"({MAX_ENTRIES}); refused"
+                )
+            fh.seek(0)
+            if not zipfile.is_zipfile(fh):
+                raise _NotOurs(_not_a_zip(path, head, size))
+            fh.seek(0)
+            with zipfile.ZipFile(fh) as archive:
+                infos = archive.infolist()
+                names = {i.filename for i in infos}
+                if METADATA not in names or not names & {PAYLOAD, STATE}:
+                    raise _NotOurs(
+                        ReaderError(
+                            f"{path} is a zip, but not a seq2seq_pose model file "
+                            f"(written by save_model): it has no {METADATA} "
+                            f"and {STATE} or {PAYLOAD}"
+                        )
+                    )
+                budget = _Budget(path, size)
+                _check_members(path, infos, budget)
+                info = _read_json(path, archive, METADATA)
+                if not isinstance(info, dict) or info.get("format") != FORMAT:
+                    raise _NotOurs(
+                        ReaderError(
+                            f"{path} is not a seq2seq_pose model file: its "
+                            f"{METADATA} does not name the format {FORMAT!r}"
+                        )
+                    )
+                _check_info(path, info)
+                need = PAYLOAD if info["format_version"] == 1 else STATE
+                if need not in names:
+                    raise ReaderError(
+                        f"{path}: a model file of format_version "
+                        f"{info['format_version']} without its {need!r}"
+                    )
+                yield info, archive, budget
+        except (ReaderError, _NotOurs):
+            raise
+        except (
+            zipfile.BadZipFile,
+            zlib.error,
+            EOFError,
+            OSError,
+            ValueError,
+            NotImplementedError,  # an unknown compression method
+            RuntimeError,  # an encrypted entry
+            OverflowError,
+            struct.error,
+        ) as exc:
+            raise ReaderError(
+                f"{path}: damaged or truncated model file ({type(exc).__name__}: "
+                f"{str(exc)[:200]})"
+            ) from None
+
+
+def _read_json(path, archive, name: str, where: str = ""):
+    raw = archive.read(name)
+    try:
+        return json.loads(raw)
+    except RecursionError:
+        raise ReaderError(
+            f"{path}: {where}{name} is nested too deeply to be what save_model writes"
+        ) from None
+    except ValueError as exc:
+        if name == METADATA and not where:
+            raise _NotOurs(
+                ReaderError(
+                    f"{path} is not a seq2seq_pose model file: its {METADATA} "
+                    f"is not JSON ({str(exc)[:80]})"
+                )
+            ) from None
+        raise ReaderError(
+            f"{path}: {where}{name} is not JSON ({str(exc)[:80]})"
+        ) from None
 
 
 def read_metadata(path) -> dict:
@@ -392,10 +740,14 @@ def read_metadata(path) -> dict:
     :func:`~seq2seq_pose.save_model`).
     """
     path = Path(path)
-    opened = _open(path)
-    if opened is None:
-        raise ReaderError(f"{path} is not a seq2seq_pose model file")
-    return opened[0]
+    try:
+        with _opened(path) as (info, _, _):
+            return info
+    except _NotOurs as exc:
+        error = exc.args[0]
+        raise error or ReaderError(
+            f"{path} is not a seq2seq_pose model file (written by save_model)"
+        ) from None
 
 
 def load_model(path, *, trusted: bool = False):
@@ -419,9 +771,10 @@ def load_model(path, *, trusted: bool = False):
     Raises
     ------
     ReaderError
-        The file is missing, not a model file, damaged or truncated, would
-        inflate beyond ``MAX_MEMBER_BYTES`` (or ``MAX_RATIO`` times its
-        compressed size), has malformed metadata or another
+        The file is missing, not a regular file, unreadable, not a model
+        file, damaged or truncated, would inflate beyond the caps
+        (``MAX_TOTAL_BYTES``, ``MAX_MEMBER_BYTES``, ``MAX_SCHEMA_BYTES``, ...),
+        references an entry's data twice, has malformed metadata or another
         ``format_version``, or names a class that is not trusted.
 
     Warns
@@ -432,28 +785,31 @@ def load_model(path, *, trusted: bool = False):
         A network was trained on a device this machine lacks (e.g. CUDA):
         it is loaded on the CPU.
     """
-    import skops.io
-
     path = Path(path)
-    opened = _open(path)
-    if opened is None:
+    try:
+        with _opened(path) as (info, archive, budget):
+            _warn_version(path, info)
+            if info["format_version"] == 1:
+                payload = archive.read(PAYLOAD)
+                return _load_skops(path, payload, budget, trusted)
+            return _load_plain(path, archive, trusted)
+    except _NotOurs as exc:
+        error = exc.args[0]
+        if error is not None:
+            raise error from None
         if not trusted:
             raise ReaderError(
                 f"{path} is not a seq2seq_pose model file (written by save_model). "
                 "If it is a joblib/pickle file you made yourself, "
                 "load_model(path, trusted=True) loads it; pickle can run any "
                 "code, so never do that for a file from elsewhere"
-            )
-        import joblib
+            ) from None
+    import joblib
 
-        return joblib.load(path)
-    info, payload = opened
-    try:
-        payload = _renamed(payload)  # class paths of the flat layout
-    except (RecursionError, ValueError, KeyError, zipfile.BadZipFile) as exc:
-        raise ReaderError(
-            f"cannot read model {path}: {type(exc).__name__}: {exc}"
-        ) from None
+    return joblib.load(path)
+
+
+def _warn_version(path, info: dict) -> None:
     saved = info["versions"].get("seq2seq_pose")
     if saved != __version__:
         warnings.warn(
@@ -462,11 +818,89 @@ def load_model(path, *, trusted: bool = False):
             UserWarning,
             stacklevel=external_stacklevel(),
         )
+
+
+def _load_plain(path, archive: zipfile.ZipFile, trusted: bool):
+    """The estimator of a file of format version 2."""
+    tree = _read_json(path, archive, STATE)
+    if not isinstance(tree, dict) or "root" not in tree:
+        raise ReaderError(f"{path}: {STATE} has no 'root' (not what save_model writes)")
+    found = sorted(_plain.class_paths(tree))
+    classes = {p: _trusted_class(p) for p in found}
+    untrusted = [p for p, cls in classes.items() if cls is None]
+    if untrusted and not trusted:
+        raise ReaderError(
+            f"{path} names class(es) that seq2seq_pose does not trust: "
+            f"{untrusted}. Loading refused; pass trusted=True only if you know "
+            "where the file comes from"
+        )
+    for p in untrusted:
+        classes[p] = _import_class(p)
+        if classes[p] is None:
+            raise ReaderError(f"{path} names a class that does not exist: {p}")
+    entries = {i.filename: i for i in archive.infolist()}
+
+    def array(name):
+        entry = entries.get(name)
+        if entry is None or not name.endswith(".npy"):
+            raise _plain.Malformed(f"an array {name[:80]!r} that the file lacks")
+        with archive.open(entry) as stream:
+            return _plain.read_npy(stream, entry.file_size, name)
+
+    try:
+        return _plain.decode(tree["root"], array, classes.__getitem__)
+    except (zipfile.BadZipFile, zlib.error, EOFError) as exc:
+        raise ReaderError(
+            f"{path}: damaged or truncated model file ({type(exc).__name__}: "
+            f"{str(exc)[:200]})"
+        ) from None
+    except RecursionError:
+        raise ReaderError(f"{path}: {STATE} is nested too deeply") from None
+    except Exception as exc:  # a state its class refuses, a malformed node
+        raise ReaderError(
+            f"cannot read model {path}: {type(exc).__name__}: {str(exc)[:300]}"
+        ) from None
+
+
+def _load_skops(path, payload: bytes, budget: _Budget, trusted: bool):
+    """The estimator of a file of format version 1 (a skops payload)."""
+    try:
+        entries = _declared_entries(payload)
+        if entries is not None and entries > MAX_ENTRIES:
+            raise ReaderError(
+                f"{path}: {entries} entries (inside {PAYLOAD}), more than a "
+                f"model file holds ({MAX_ENTRIES}); refused"
+            )
+        with zipfile.ZipFile(io.BytesIO(payload)) as inner:
+            _check_members(path, inner.infolist(), budget, where=PAYLOAD)
+        payload = _renamed(payload)  # class paths of the flat layout
+    except ReaderError:
+        raise
+    except RecursionError:
+        raise ReaderError(
+            f"cannot read model {path}: RecursionError: the schema inside "
+            f"{PAYLOAD} is nested too deeply"
+        ) from None
+    except (
+        ValueError,
+        KeyError,
+        zipfile.BadZipFile,
+        zlib.error,
+        EOFError,
+        NotImplementedError,
+        RuntimeError,
+        struct.error,
+    ) as exc:
+        raise ReaderError(
+            f"cannot read model {path}: {type(exc).__name__}: {str(exc)[:200]}"
+        ) from None
+    import skops.io
+
     try:
         found = skops.io.get_untrusted_types(data=payload)
     except Exception as exc:  # a corrupt payload
         raise ReaderError(
-            f"cannot read model {path}: {type(exc).__name__}: {exc}"
+            f"cannot read model {path}: {type(exc).__name__}: {str(exc)[:200]}"
         ) from None
     untrusted = sorted(set(found) - set(TRUSTED_TYPES))
     if untrusted and not trusted:
@@ -479,5 +913,5 @@ def load_model(path, *, trusted: bool = False):
         return skops.io.loads(payload, trusted=list(found))
     except Exception as exc:
         raise ReaderError(
-            f"cannot read model {path}: {type(exc).__name__}: {exc}"
+            f"cannot read model {path}: {type(exc).__name__}: {str(exc)[:200]}"
         ) from None

@@ -445,6 +445,8 @@ MODEL_DEFECTS = (
     "payload_bomb",
     "metadata_bomb",
     "inner_bomb",
+    "fan_out",
+    "schema_bomb",
     "deep_json",
     "versions",
     "missing_key",
@@ -457,11 +459,41 @@ not_a_table = st.one_of(
 )
 
 
+def fan_out_zip(members: dict, copies: int, same_name: bool, size: int) -> bytes:
+    """A zip of ``members`` plus one entry of ``size`` zero bytes whose data
+    the central directory references ``copies`` times more (the fan-out bomb
+    of issue 24: per-entry caps pass, the total inflates ``copies`` times)."""
+    import copy
+    import io
+    import zipfile
+
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+        archive.writestr("arrays/bomb.npy", bytes(size))
+        base = archive.getinfo("arrays/bomb.npy")
+        for i in range(copies):
+            clone = copy.copy(base)
+            if not same_name:
+                clone.filename = clone.orig_filename = f"arrays/bomb{i}.npy"
+            archive.filelist.append(clone)
+    return buffer.getvalue()
+
+
+def json_bomb(mib: int) -> bytes:
+    """Valid JSON of ``mib`` MiB (a list of zeros) that compresses ~1000:1:
+    the inner-schema bomb of issue 24."""
+    n = (mib << 20) // 2
+    return b'{"root": [' + b"0," * n + b"0]}"
+
+
 @st.composite
 def hostile_model(draw, original: bytes):
-    """The bytes of a model file ``save_model`` wrote (``original``), damaged
-    one way. Returns ``(data, defect)``: a defect of ``MODEL_DEFECTS``; all
-    but ``flip`` (which may hit a byte nothing reads) must be refused."""
+    """The bytes of a model file ``save_model`` wrote (``original``, either
+    format version), damaged one way. Returns ``(data, defect)``: a defect of
+    ``MODEL_DEFECTS``; all but ``flip`` (which may hit a byte nothing reads)
+    must be refused."""
     import json
 
     defect = draw(st.sampled_from(MODEL_DEFECTS))
@@ -476,18 +508,39 @@ def hostile_model(draw, original: bytes):
         keep = draw(st.integers(0, directory - 1))
         return original[:keep] + original[directory:], defect
     members = _members(original)
+    skops = "model.skops" in members
+    payload = "model.skops" if skops else "model.json"
     mib = 1 << 20
     if defect == "payload_bomb":
-        members["model.skops"] = bytes(draw(st.integers(2, 64)) * mib)
+        members[payload] = bytes(draw(st.integers(2, 64)) * mib)
     elif defect == "metadata_bomb":
-        size = draw(st.integers(17, 40)) * mib
+        size = draw(st.integers(9, 40)) * mib
         members["metadata.json"] = b'{"pad": "' + b" " * size + b'"}'
-    elif defect == "inner_bomb":
+    elif defect == "inner_bomb" and skops:
         inner = _members(members["model.skops"])
         inner[draw(st.sampled_from(sorted(inner)))] = bytes(
             draw(st.integers(2, 16)) * mib
         )
         members["model.skops"] = zip_bytes(inner)
+    elif defect == "inner_bomb":  # an array header declaring TBs
+        name = draw(st.sampled_from(sorted(n for n in members if n.endswith(".npy"))))
+        header = b"{'descr': '<f8', 'fortran_order': False, 'shape': (%d,), }" % (
+            draw(st.integers(1 << 30, 1 << 40))
+        )
+        header += b" " * (117 - len(header)) + b"\n"  # 10 + 118 bytes
+        members[name] = b"\x93NUMPY\x01\x00v\x00" + header + bytes(64)
+    elif defect == "fan_out":
+        copies = draw(st.sampled_from([2, 30, 3000]))
+        data = fan_out_zip(members, copies, draw(st.booleans()), mib)
+        return data, defect
+    elif defect == "schema_bomb":
+        bomb = json_bomb(draw(st.integers(9, 24)))
+        if skops:
+            inner = _members(members["model.skops"])
+            inner["schema.json"] = bomb
+            members["model.skops"] = zip_bytes(inner)
+        else:
+            members["model.json"] = bomb
     elif defect == "deep_json":
         depth = draw(st.sampled_from([1000, 100_000, 200_000]))
         opener, closer = draw(st.sampled_from([("[", "]"), ('{"a":', "}")]))
@@ -507,9 +560,10 @@ def hostile_model(draw, original: bytes):
         elif defect == "user":
             info["user"] = draw(not_a_table)
         elif defect == "format_version":
+            own = info["format_version"]
             info["format_version"] = draw(
                 st.one_of(
-                    st.integers().filter(lambda v: v != 1),
+                    st.integers().filter(lambda v: v != own),
                     st.booleans(),
                     st.floats(),
                     st.text(max_size=3),

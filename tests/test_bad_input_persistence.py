@@ -45,9 +45,18 @@ def saved_net(workdir):
     net = LSTMOrientationRegressor(
         window=4, hidden_sizes=(3,), max_epochs=1, random_state=0
     ).fit(X, X[:, 0])
-    path = fresh(workdir, ".s2sp")
+    from test_persistence import save_skops
+
+    path, old = fresh(workdir, ".s2sp"), fresh(workdir, ".s2sp")
     save_model(net, path)
-    return {"net": net, "X": X, "bytes": path.read_bytes(), "path": path}
+    save_skops(net, old)  # format version 1
+    return {
+        "net": net,
+        "X": X,
+        "bytes": path.read_bytes(),
+        "skops bytes": old.read_bytes(),
+        "path": path,
+    }
 
 
 @given(data=st.data())
@@ -55,7 +64,8 @@ def saved_net(workdir):
 def test_load_model_on_hostile_files(data, saved_net, workdir):
     from seq2seq_pose import load_model
 
-    raw, defect = data.draw(hostile_model(saved_net["bytes"]))
+    original = saved_net[data.draw(st.sampled_from(["bytes", "skops bytes"]))]
+    raw, defect = data.draw(hostile_model(original))
     path = fresh(workdir, ".s2sp")
     path.write_bytes(raw)
     model, _ = attempt(

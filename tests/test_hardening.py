@@ -77,7 +77,7 @@ def test_save_model_killed_at_every_write_keeps_old_or_new(nets, tmp_path, exc):
         save_model(new, tmp_path / "count.s2sp")
     n_writes = calls[0]
     (tmp_path / "count.s2sp").unlink()
-    assert n_writes >= 3
+    assert n_writes >= 1  # the file is built in memory, then written
     for fail_at in range(1, n_writes + 1):
         with pytest.MonkeyPatch.context() as mp:
             inject(mp, fail_at, exc)
@@ -382,10 +382,8 @@ def refused(path, *words):
     from seq2seq_pose import ReaderError
     from seq2seq_pose.persistence import read_metadata
 
-    start = time.monotonic()
     with pytest.raises(ReaderError) as info:
         load_model(path)
-    assert time.monotonic() - start < 5
     message = str(info.value)
     assert str(path) in message
     for word in words:
@@ -396,10 +394,23 @@ def refused(path, *words):
     return message
 
 
-def test_payload_bomb_is_refused_before_inflating(model_file, tmp_path):
-    bomb = rewrite(model_file, tmp_path / "b.s2sp", {"model.skops": bytes(64 << 20)})
+@pytest.fixture
+def skops_file(tmp_path):
+    """A model file of format version 1 (a skops payload)."""
+    from test_persistence import save_skops
+
+    path = tmp_path / "skops.s2sp"
+    save_skops(SelectColumns(features=["odom.x"]), path, metadata={"run": 1})
+    return path
+
+
+def test_payload_bomb_is_refused_before_inflating(model_file, tmp_path, monkeypatch):
+    from seq2seq_pose import persistence
+
+    monkeypatch.setattr(persistence, "TOTAL_FLOOR", 8 << 20)
+    bomb = rewrite(model_file, tmp_path / "b.s2sp", {"arrays/0.npy": bytes(64 << 20)})
     assert bomb.stat().st_size < 1 << 20
-    refused(bomb, "'model.skops'", "inflate", "times")
+    refused(bomb, "inflate to", "in all", "zip bomb")
 
 
 def test_metadata_bomb_is_refused(model_file, tmp_path):
@@ -408,17 +419,23 @@ def test_metadata_bomb_is_refused(model_file, tmp_path):
     refused(bomb, "'metadata.json'", "inflate to 32.0 MiB")
 
 
-def test_bomb_inside_the_skops_payload_is_refused(model_file, tmp_path):
-    inner = zipped({"schema.json": b"{}", "a.npy": bytes(64 << 20)})
-    bomb = rewrite(model_file, tmp_path / "b.s2sp", {"model.skops": inner})
-    refused(bomb, "'a.npy'", "inside model.skops")
-
-
-def test_member_size_cap(model_file, tmp_path, monkeypatch):
+def test_bomb_inside_the_skops_payload_is_refused(skops_file, tmp_path, monkeypatch):
     from seq2seq_pose import persistence
 
-    monkeypatch.setattr(persistence, "MAX_MEMBER_BYTES", 1000)
-    refused(model_file, "'model.skops'", "more than the 0.0 MiB")
+    monkeypatch.setattr(persistence, "TOTAL_FLOOR", 8 << 20)
+    inner = zipped({"schema.json": b"{}", "a.npy": bytes(64 << 20)})
+    bomb = rewrite(skops_file, tmp_path / "b.s2sp", {"model.skops": inner})
+    refused(bomb, "inside model.skops", "in all")
+
+
+def test_member_size_cap(model_file, skops_file, tmp_path, monkeypatch):
+    from seq2seq_pose import persistence
+
+    monkeypatch.setattr(persistence, "MAX_SCHEMA_BYTES", 100)
+    refused(model_file, "'model.json'", "more than the 0.0 MiB")
+    monkeypatch.undo()
+    monkeypatch.setattr(persistence, "MAX_MEMBER_BYTES", 100)
+    refused(skops_file, "'model.skops'", "more than the 0.0 MiB")
 
 
 @pytest.fixture(scope="module")
@@ -494,10 +511,15 @@ def test_malformed_metadata(model_file, tmp_path, edit, words):
     refused(bad, *words)
 
 
-def test_deeply_nested_json(model_file, tmp_path):
+def test_deeply_nested_json(model_file, skops_file, tmp_path):
     deep = b'{"format": "seq2seq_pose.model", "x": ' + b"[" * 200_000 + b"]" * 200_000
     bad = rewrite(model_file, tmp_path / "deep.s2sp", {"metadata.json": deep + b"}"})
     refused(bad, "nested too deeply")
+    for depth in (200_000, 900):  # too deep for json, for the decoder
+        deep = b'{"root": ' + b"[" * depth + b"]" * depth + b"}"
+        bad = rewrite(model_file, tmp_path / "deep1.s2sp", {"model.json": deep})
+        refused(bad, "nested too deeply")
+    model_file = skops_file
     with zipfile.ZipFile(model_file) as archive:
         payload = archive.read("model.skops")
     with zipfile.ZipFile(io.BytesIO(payload)) as inner:

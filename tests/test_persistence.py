@@ -14,7 +14,7 @@ from test_model import tiny_model
 
 from seq2seq_pose import ConfigError, ReaderError, load_model, save_model
 from seq2seq_pose.datasets import make_monarch_run
-from seq2seq_pose.persistence import PAYLOAD, TRUSTED_TYPES, read_metadata
+from seq2seq_pose.persistence import PAYLOAD, STATE, TRUSTED_TYPES, read_metadata
 from seq2seq_pose.pipelines import (
     make_orientation_pipeline,
     make_position_pipeline,
@@ -64,6 +64,29 @@ def _rewrite_payload(path, out, edit):
         outer.writestr(PAYLOAD, inner_out.getvalue())
 
 
+def _rewrite_state(path, out, edit):
+    """Copy the model file ``path`` to ``out`` with its model.json edited."""
+    with zipfile.ZipFile(path) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    members[STATE] = json.dumps(edit(json.loads(members[STATE]))).encode()
+    with zipfile.ZipFile(out, "w") as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+
+
+def save_skops(model, path, **kwargs):
+    """``save_model`` writing format version 1 (the skops payload), as it
+    does for a model the plain format cannot hold."""
+    from seq2seq_pose import _plain, persistence
+
+    def unsupported(model):
+        raise _plain.Unsupported("forced by the test")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(persistence, "_plain_members", unsupported)
+        save_model(model, path, **kwargs)
+
+
 def test_pose_model_round_trip_predicts_identically(fitted, run, tmp_path):
     path = tmp_path / "model.zip"
     save_model(fitted, path, metadata={"topics": {"scan": "/scan"}})
@@ -76,9 +99,21 @@ def test_pose_model_round_trip_predicts_identically(fitted, run, tmp_path):
     assert info["class"] == "seq2seq_pose._model.PoseModel"
     assert "seq2seq_pose.nn._orientation.LSTMOrientationRegressor" in info["classes"]
     assert set(info["versions"]) >= {"seq2seq_pose", "torch", "sklearn", "skorch"}
-    # the file holds no pickle: nothing but the metadata, schema and .npy arrays
-    with zipfile.ZipFile(io.BytesIO(zipfile.ZipFile(path).read(PAYLOAD))) as inner:
+    # the file holds no pickle: nothing but the metadata, state and .npy arrays
+    assert info["format_version"] == 2
+    names = zipfile.ZipFile(path).namelist()
+    assert names[:2] == ["metadata.json", STATE]
+    assert all(n.startswith("arrays/") and n.endswith(".npy") for n in names[2:])
+    # ... and so does the skops format of version 1, which loads the same
+    save_skops(fitted, tmp_path / "skops.zip")
+    assert read_metadata(tmp_path / "skops.zip")["format_version"] == 1
+    payload = zipfile.ZipFile(tmp_path / "skops.zip").read(PAYLOAD)
+    with zipfile.ZipFile(io.BytesIO(payload)) as inner:
         assert all(n == "schema.json" or n.endswith(".npy") for n in inner.namelist())
+    np.testing.assert_array_equal(
+        load_model(tmp_path / "skops.zip").predict(run).to_numpy(),
+        fitted.predict(run).to_numpy(),
+    )
     # joblib pickling of a loaded model still works
     buffer = io.BytesIO()
     joblib.dump(loaded, buffer)
@@ -126,7 +161,7 @@ def test_missing_and_garbage_files(tmp_path):
 
 def test_tampered_class_path_is_refused(fitted, tmp_path):
     path, bad = tmp_path / "model.zip", tmp_path / "bad.zip"
-    save_model(fitted, path)
+    save_skops(fitted, path)
 
     def edit(schema):
         schema["__module__"], schema["__class__"] = "subprocess", "Popen"
@@ -135,6 +170,61 @@ def test_tampered_class_path_is_refused(fitted, tmp_path):
     _rewrite_payload(path, bad, edit)
     with pytest.raises(ReaderError, match="subprocess.Popen"):
         load_model(bad)
+
+
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda s: s["root"].update({"class": "subprocess.Popen"}), "subprocess.Popen"),
+        (lambda s: s["root"].update({"$": "type", "class": "os.system"}), "os.system"),
+        (  # a scikit-learn name that is no estimator
+            lambda s: s["root"].update({"class": "sklearn.utils.Bunch"}),
+            "sklearn.utils.Bunch",
+        ),
+        (lambda s: s["root"].update({"$": "pickle"}), "unknown kind"),
+        (lambda s: s["root"].update({"state": [1]}), "not a table"),
+        (lambda s: s.update(root={"$": "array", "file": "metadata.json"}), "lacks"),
+        (lambda s: s.update(root={"$": "scalar", "dtype": "O", "value": 1}), "dtype"),
+        (lambda s: s.update(root={"$": "ref", "id": 99}), "unknown object"),
+    ],
+    ids=["popen", "function", "not-an-estimator", "kind", "state", "array", "dtype",
+         "ref"],
+)  # fmt: skip
+def test_tampered_plain_state_is_refused(fitted, tmp_path, edit, words):
+    import subprocess
+
+    path, bad = tmp_path / "model.zip", tmp_path / "bad.zip"
+    save_model(fitted, path)
+
+    def edited(state):
+        edit(state)
+        return state
+
+    _rewrite_state(path, bad, edited)
+    with pytest.MonkeyPatch.context() as mp:  # nothing named may run
+        mp.setattr(subprocess, "Popen", None)
+        with pytest.raises(ReaderError, match=words) as info:
+            load_model(bad)
+    assert str(bad) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_plain_array_header_that_lies_allocates_nothing(tmp_path):
+    from seq2seq_pose import SelectColumns
+
+    path, bad = tmp_path / "m.zip", tmp_path / "bad.zip"
+    model = SelectColumns(features=["a"])
+    model.weights_ = np.arange(4.0)  # an array of the state
+    save_model(model, path)
+    with zipfile.ZipFile(path) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    header = members["arrays/0.npy"]
+    members["arrays/0.npy"] = header.replace(b"(4,)", b"(4000000000000,)")
+    with zipfile.ZipFile(bad, "w") as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    with pytest.raises(ReaderError, match="header says"):
+        load_model(bad)
+    np.testing.assert_array_equal(load_model(path).weights_, np.arange(4.0))
 
 
 def test_allow_list_names_real_classes():

@@ -355,7 +355,11 @@ def _plain_net_state(net: NeuralNet) -> dict:
         "weights": {
             k: v.detach().cpu().numpy() for k, v in net.module_.state_dict().items()
         },
-        "history": _plain(list(net.history)),
+        # Without the epochs' wall-clock durations, so that the same fit gives
+        # the same model file (its hash identifies the model).
+        "history": _plain(
+            [{k: v for k, v in e.items() if k != "dur"} for e in net.history]
+        ),
     }
 
 
