@@ -79,11 +79,12 @@ def _plain_pickling(cls: type) -> bool:
     )
 
 
-def encode(obj, allowed: Callable[[type], bool]):
+def encode(obj, allowed: Callable[[type], bool], prepare=None):
     """``(tree, arrays)`` of ``obj``: JSON nodes and ``{member: ndarray}``.
 
     ``allowed(cls)`` says whether an instance (or the class itself) may be
-    stored; :class:`Unsupported` for anything else.
+    stored; :class:`Unsupported` for anything else. ``prepare(state)``, if
+    given, returns the state of an object to store instead of its own.
     """
     arrays: dict[str, np.ndarray] = {}
     memo: dict[int, int] = {}
@@ -157,6 +158,8 @@ def encode(obj, allowed: Callable[[type], bool]):
         state = value.__getstate__()
         if type(state) is not dict:
             raise Unsupported(f"{where}: {class_path(cls)} has a state of its own")
+        if prepare is not None:
+            state = prepare(state)
         memo[id(value)] = number = len(memo)
         alive.append(value)
         alive.append(state)

@@ -325,6 +325,20 @@ def _allowed(cls: type) -> bool:
     )
 
 
+# Fitted attributes holding the wall-clock durations (s) of a fit: two runs
+# of the same fit never agree on them, so a file keeps their keys with NaN
+# values, and the same fit gives the same bytes (the plain format).
+WALL_CLOCK_ATTRIBUTES = ("fit_seconds_",)
+
+
+def _without_wall_clock(state: dict) -> dict:
+    for name in WALL_CLOCK_ATTRIBUTES:
+        value = state.get(name)
+        if type(value) is dict and all(type(v) in (int, float) for v in value.values()):
+            state = {**state, name: dict.fromkeys(value, float("nan"))}
+    return state
+
+
 def _plain_members(model) -> tuple[dict[str, bytes], list[str]]:
     """The entries of format version 2 and the class paths they name;
     :class:`~seq2seq_pose._plain.Unsupported` if the model holds an object
@@ -332,7 +346,7 @@ def _plain_members(model) -> tuple[dict[str, bytes], list[str]]:
     net = sys.modules.get("seq2seq_pose.nn._net")  # a network needs torch
     token = net.PLAIN_STATE.set(True) if net is not None else None
     try:
-        tree, arrays = _plain.encode(model, _allowed)
+        tree, arrays = _plain.encode(model, _allowed, _without_wall_clock)
     finally:
         if token is not None:
             net.PLAIN_STATE.reset(token)

@@ -20,6 +20,7 @@ TINY = {
         "--duration", "8", "--orientation-epochs", "1", "--position-epochs", "1",
         "--threads", "1",
     ],
+    "bench_first_pose.py": ["--repeat", "1", "--train-fraction", "0.1"],
     "bench_fast_demo.py": [
         "--train-s", "8", "--val-s", "6", "--epochs", "1", "--val-seeds", "2",
         "--threads", "1",

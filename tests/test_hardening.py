@@ -585,6 +585,8 @@ def test_fit_is_seeded_by_default(tmp_path, tiny_config):
         poses.append(fitted.predict(recording).to_numpy())
     np.testing.assert_array_equal(poses[0], poses[1])
     assert not np.array_equal(poses[0], poses[2])
+    # the same fit, the same file: its hash identifies the model
+    assert (tmp_path / "a.s2sp").read_bytes() == (tmp_path / "b.s2sp").read_bytes()
 
 
 def test_interrupted_pose_model_is_not_fitted():

@@ -260,3 +260,17 @@ def test_cli_names_what_the_model_path_is(tmp_path, capsys, kind):
     assert len(err) == 1 and words in err[0] and str(path) in err[0], err
     assert "no such" not in err[0]
     assert not out.exists()
+
+
+@pytest.mark.filterwarnings("ignore::seq2seq_pose.DataWarning")
+def test_two_best_fits_give_the_same_file(tmp_path):
+    from seq2seq_pose import make_model
+    from seq2seq_pose.datasets import make_monarch_run
+
+    run = make_monarch_run(8.0, "train", random_state=0)
+    for name in ("a.zip", "b.zip"):
+        save_model(make_model(run, preset="best").fit(run), tmp_path / name)
+    assert (tmp_path / "a.zip").read_bytes() == (tmp_path / "b.zip").read_bytes()
+    assert read_metadata(tmp_path / "a.zip")["format_version"] == 2
+    loaded = load_model(tmp_path / "a.zip")
+    assert all(np.isnan(v) for v in loaded.fit_seconds_.values())
