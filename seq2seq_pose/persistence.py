@@ -620,7 +620,7 @@ def _open_file(path: Path, what: str = "model file"):
         if kind == "a directory":
             raise ReaderError(f"{path} is a directory, not a {what}")
         raise ReaderError(f"{path} is {kind}, not a regular file: not a {what}")
-    if hasattr(os, "set_blocking"):
+    with contextlib.suppress(AttributeError, OSError):
         os.set_blocking(descriptor, True)
     return os.fdopen(descriptor, "rb")
 
@@ -650,7 +650,9 @@ def _not_a_zip(path, head: bytes, size: int) -> ReaderError | None:
 
 
 class _NotOurs(Exception):
-    """The file is a zip, but not one that save_model writes."""
+    """Not a file that save_model writes: ``args`` are the ReaderError to
+    raise (None: what may be a pickle) and whether ``trusted=True`` may hand
+    it to joblib."""
 
 
 @contextlib.contextmanager
@@ -675,7 +677,9 @@ def _opened(path: Path):
                 )
             fh.seek(0)
             if not zipfile.is_zipfile(fh):
-                raise _NotOurs(_not_a_zip(path, head, size))
+                error = _not_a_zip(path, head, size)
+                # what is neither empty nor a cut zip may be a pickle
+                raise _NotOurs(error, size > 0 and not head.startswith(b"PK"))
             fh.seek(0)
             with zipfile.ZipFile(fh) as archive:
                 infos = archive.infolist()
@@ -808,8 +812,8 @@ def load_model(path, *, trusted: bool = False):
                 return _load_skops(path, payload, budget, trusted)
             return _load_plain(path, archive, trusted)
     except _NotOurs as exc:
-        error = exc.args[0]
-        if error is not None:
+        error, pickle = exc.args[0], exc.args[1] if len(exc.args) > 1 else False
+        if error is not None and not (trusted and pickle):
             raise error from None
         if not trusted:
             raise ReaderError(

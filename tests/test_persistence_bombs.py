@@ -215,6 +215,15 @@ def test_truncated_and_empty_files_say_so(model_file, tmp_path):
     assert "trusted" not in refused(cut, "not a seq2seq_pose model file")
     joblib.dump(SelectColumns(), tmp_path / "m.joblib")
     refused(tmp_path / "m.joblib", "trusted=True")
+    # a text pickle (protocol 0) is no zip either: trusted=True still loads it
+    import pickle
+
+    cut.write_bytes(pickle.dumps(SelectColumns(features=["b"]), protocol=0))
+    refused(cut, "not a seq2seq_pose model file")
+    assert load_model(cut, trusted=True).features == ["b"]
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ReaderError, match="damaged or truncated"):
+        load_model(cut, trusted=True)
 
 
 def test_unreadable_file_says_permission_denied(model_file, monkeypatch):
