@@ -119,6 +119,7 @@ LAYERS = (
         "_warnings",
         "_atomic",
         "_compat",
+        "_plain",
     },
     {"preprocessing", "odometry", "nn", "filters", "io", "datasets", "metrics"},
     {"scan_matching", "motion", "localization"},
