@@ -85,7 +85,12 @@ STATE = "model.json"  # format version 2, beside arrays/N.npy
 MAX_ENTRIES = 10_000  # a model holds a few per array
 MAX_MEMBER_BYTES = 1 << 30  # 1 GiB, one entry
 MAX_METADATA_BYTES = 8 << 20  # metadata.json
-MAX_SCHEMA_BYTES = 8 << 20  # model.json, or the skops schema.json
+# The JSON of the model: parsing it costs memory and (skops) time in
+# proportion. save_model never writes a larger model.json; a skops schema of a
+# file written before format version 2 (its networks' whole training history,
+# indented) may be larger: load_model(path, trusted=True) reads one.
+MAX_SCHEMA_BYTES = 16 << 20  # model.json
+MAX_SKOPS_SCHEMA_BYTES = 8 << 20  # schema.json inside model.skops
 # All entries together (the skops payload's inner ones too): at most
 # TOTAL_FLOOR, or TOTAL_RATIO times the file's size, and never MAX_TOTAL_BYTES.
 # Real models inflate about 1.1 times (float arrays) to 10 times (JSON).
@@ -354,6 +359,12 @@ def _plain_members(model) -> tuple[dict[str, bytes], list[str]]:
         text = json.dumps({"root": tree}, allow_nan=True)
     except (TypeError, ValueError) as exc:  # pragma: no cover - encode checks
         raise _plain.Unsupported(str(exc)) from None
+    if len(text) > MAX_SCHEMA_BYTES:  # ASCII: bytes == characters
+        raise ValueError(
+            f"save_model: the model's {STATE} would be {_mib(len(text))}, more "
+            f"than the {_mib(MAX_SCHEMA_BYTES)} load_model reads: it holds large "
+            "data as Python lists or dicts rather than numpy arrays"
+        )
     members = {STATE: text.encode("utf-8")}
     members.update((name, _plain.npy_bytes(a)) for name, a in arrays.items())
     return members, sorted(_plain.class_paths(tree))
@@ -498,7 +509,9 @@ class _Budget:
             )
 
 
-def _check_members(path, infos, budget: _Budget, where: str = "") -> None:
+def _check_members(
+    path, infos, budget: _Budget, where: str = "", trusted: bool = False
+) -> None:
     """Refuse a zip whose entries would inflate beyond the caps, or that
     references one entry's data more than once (fan-out)."""
     inside = f" (inside {where})" if where else ""
@@ -529,10 +542,22 @@ def _check_members(path, infos, budget: _Budget, where: str = "") -> None:
     for info in infos:
         if info.filename == METADATA and not where:
             limit = MAX_METADATA_BYTES
-        elif info.filename in (STATE, "schema.json"):
+        elif info.filename == STATE and not where:
             limit = MAX_SCHEMA_BYTES
+        elif info.filename == "schema.json" and where and not trusted:
+            limit = MAX_SKOPS_SCHEMA_BYTES
         else:
             limit = MAX_MEMBER_BYTES
+        if info.file_size > limit and limit == MAX_SKOPS_SCHEMA_BYTES:
+            raise ReaderError(
+                f"{path}: entry {info.filename!r}{inside} would inflate to "
+                f"{_mib(info.file_size)}, more than the {_mib(limit)} this "
+                "seq2seq_pose reads from a file it cannot trust; refused (a zip "
+                "bomb?). A model file written before format version 2 may hold "
+                "that much training history: if you made it yourself, "
+                "load_model(path, trusted=True) reads it, and save_model writes "
+                "it again, smaller"
+            )
         if info.file_size > limit:
             raise ReaderError(
                 f"{path}: entry {info.filename!r}{inside} would inflate to "
@@ -890,7 +915,9 @@ def _load_skops(path, payload: bytes, budget: _Budget, trusted: bool):
                 f"model file holds ({MAX_ENTRIES}); refused"
             )
         with zipfile.ZipFile(io.BytesIO(payload)) as inner:
-            _check_members(path, inner.infolist(), budget, where=PAYLOAD)
+            _check_members(
+                path, inner.infolist(), budget, where=PAYLOAD, trusted=trusted
+            )
         payload = _renamed(payload)  # class paths of the flat layout
     except ReaderError:
         raise

@@ -82,10 +82,10 @@ def test_entry_count_is_read_before_the_directory(model_file, tmp_path):
 
 def test_inner_schema_bombs_are_refused(model_file, tmp_path):
     members = members_of(model_file)
-    members[STATE] = json_bomb(9)
+    members[STATE] = json_bomb(17)
     bomb = tmp_path / "bomb.s2sp"
     bomb.write_bytes(zip_bytes(members))
-    refused(bomb, f"'{STATE}'", "9.0 MiB")
+    refused(bomb, f"'{STATE}'", "17.0 MiB")
     # the skops payload's schema.json, inside model.skops
     old = tmp_path / "old.s2sp"
     save_skops(SelectColumns(features=["odom.x"]), old)
@@ -94,7 +94,27 @@ def test_inner_schema_bombs_are_refused(model_file, tmp_path):
     inner["schema.json"] = json_bomb(9)
     members[PAYLOAD] = zip_bytes(inner)
     bomb.write_bytes(zip_bytes(members))
-    refused(bomb, "'schema.json' (inside model.skops)")
+    refused(bomb, "'schema.json' (inside model.skops)", "trusted=True")
+
+
+def test_a_large_skops_schema_of_an_old_file_loads_when_trusted(tmp_path, monkeypatch):
+    from seq2seq_pose import persistence
+
+    old = tmp_path / "old.s2sp"
+    save_skops(SelectColumns(features=["odom.x"]), old)
+    monkeypatch.setattr(persistence, "MAX_SKOPS_SCHEMA_BYTES", 100)
+    refused(old, "'schema.json' (inside model.skops)", "trusted=True")
+    assert load_model(old, trusted=True).features == ["odom.x"]
+
+
+def test_save_model_never_writes_a_state_load_model_refuses(tmp_path, monkeypatch):
+    from seq2seq_pose import persistence
+
+    model = SelectColumns(features=[f"f{i}" for i in range(1000)])
+    monkeypatch.setattr(persistence, "MAX_SCHEMA_BYTES", 1000)
+    with pytest.raises(ValueError, match="more than the 0.0 MiB load_model reads"):
+        save_model(model, tmp_path / "m.zip")
+    assert not (tmp_path / "m.zip").exists()
 
 
 def test_cli_predict_on_a_bomb_is_one_line_and_writes_nothing(

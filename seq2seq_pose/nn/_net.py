@@ -355,10 +355,14 @@ def _plain_net_state(net: NeuralNet) -> dict:
         "weights": {
             k: v.detach().cpu().numpy() for k, v in net.module_.state_dict().items()
         },
-        # Without the epochs' wall-clock durations, so that the same fit gives
-        # the same model file (its hash identifies the model).
+        # The epochs' losses, without their wall-clock durations (the same fit
+        # gives the same model file: its hash identifies the model) nor the
+        # per-batch entries (thousands an epoch on a long recording).
         "history": _plain(
-            [{k: v for k, v in e.items() if k != "dur"} for e in net.history]
+            [
+                {k: v for k, v in e.items() if k not in ("dur", "batches")}
+                for e in net.history
+            ]
         ),
     }
 
