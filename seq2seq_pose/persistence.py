@@ -89,7 +89,7 @@ MAX_METADATA_BYTES = 8 << 20  # metadata.json
 # proportion. save_model never writes a larger model.json; a skops schema of a
 # file written before format version 2 (its networks' whole training history,
 # indented) may be larger: load_model(path, trusted=True) reads one.
-MAX_SCHEMA_BYTES = 16 << 20  # model.json
+MAX_SCHEMA_BYTES = 8 << 20  # model.json
 MAX_SKOPS_SCHEMA_BYTES = 8 << 20  # schema.json inside model.skops
 # All entries together (the skops payload's inner ones too): at most
 # TOTAL_FLOOR, or TOTAL_RATIO times the file's size, and never MAX_TOTAL_BYTES.
@@ -866,8 +866,12 @@ def _warn_version(path, info: dict) -> None:
 def _load_plain(path, archive: zipfile.ZipFile, trusted: bool):
     """The estimator of a file of format version 2."""
     tree = _read_json(path, archive, STATE)
-    if not isinstance(tree, dict) or "root" not in tree:
-        raise ReaderError(f"{path}: {STATE} has no 'root' (not what save_model writes)")
+    root = tree.get("root") if isinstance(tree, dict) else None
+    if not isinstance(root, dict) or root.get("$") != "object":
+        raise ReaderError(
+            f"{path}: {STATE} has no estimator at its 'root' (not what save_model "
+            "writes)"
+        )
     found = sorted(_plain.class_paths(tree))
     classes = {p: _trusted_class(p) for p in found}
     untrusted = [p for p, cls in classes.items() if cls is None]

@@ -533,8 +533,8 @@ def hostile_model(draw, original: bytes):
         copies = draw(st.sampled_from([2, 30, 3000]))
         data = fan_out_zip(members, copies, draw(st.booleans()), mib)
         return data, defect
-    elif defect == "schema_bomb":  # past the caps: 8 MiB (skops), 16 MiB
-        bomb = json_bomb(draw(st.integers(9 if skops else 17, 32)))
+    elif defect == "schema_bomb":  # past the 8 MiB caps
+        bomb = json_bomb(draw(st.integers(9, 32)))
         if skops:
             inner = _members(members["model.skops"])
             inner["schema.json"] = bomb

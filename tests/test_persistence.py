@@ -172,23 +172,30 @@ def test_tampered_class_path_is_refused(fitted, tmp_path):
         load_model(bad)
 
 
+def put(state, node):
+    """Add ``node`` to the state of the model at the root of ``state``."""
+    state["root"]["state"]["items"].append(["extra_", node])
+
+
 @pytest.mark.parametrize(
     "edit, words",
     [
         (lambda s: s["root"].update({"class": "subprocess.Popen"}), "subprocess.Popen"),
-        (lambda s: s["root"].update({"$": "type", "class": "os.system"}), "os.system"),
+        (lambda s: put(s, {"$": "type", "class": "os.system"}), "os.system"),
         (  # a scikit-learn name that is no estimator
             lambda s: s["root"].update({"class": "sklearn.utils.Bunch"}),
             "sklearn.utils.Bunch",
         ),
-        (lambda s: s["root"].update({"$": "pickle"}), "unknown kind"),
+        (lambda s: put(s, {"$": "pickle"}), "unknown kind"),
         (lambda s: s["root"].update({"state": [1]}), "not a table"),
-        (lambda s: s.update(root={"$": "array", "file": "metadata.json"}), "lacks"),
-        (lambda s: s.update(root={"$": "scalar", "dtype": "O", "value": 1}), "dtype"),
-        (lambda s: s.update(root={"$": "ref", "id": 99}), "unknown object"),
+        (lambda s: put(s, {"$": "array", "file": "metadata.json"}), "lacks"),
+        (lambda s: put(s, {"$": "scalar", "dtype": "O", "value": 1}), "dtype"),
+        (lambda s: put(s, {"$": "ref", "id": 99}), "unknown object"),
+        (lambda s: put(s, {"$": "objects", "shape": [3], "items": []}), "shape"),
+        (lambda s: s.update(root=[1]), "no estimator"),
     ],
     ids=["popen", "function", "not-an-estimator", "kind", "state", "array", "dtype",
-         "ref"],
+         "ref", "objects", "root"],
 )  # fmt: skip
 def test_tampered_plain_state_is_refused(fitted, tmp_path, edit, words):
     import subprocess
