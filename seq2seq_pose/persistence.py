@@ -540,15 +540,16 @@ def _check_members(
                 "save_model never writes; refused (a zip bomb?)"
             )
     for info in infos:
+        skops_schema = False
         if info.filename == METADATA and not where:
             limit = MAX_METADATA_BYTES
         elif info.filename == STATE and not where:
             limit = MAX_SCHEMA_BYTES
         elif info.filename == "schema.json" and where and not trusted:
-            limit = MAX_SKOPS_SCHEMA_BYTES
+            limit, skops_schema = MAX_SKOPS_SCHEMA_BYTES, True
         else:
             limit = MAX_MEMBER_BYTES
-        if info.file_size > limit and limit == MAX_SKOPS_SCHEMA_BYTES:
+        if info.file_size > limit and skops_schema:
             raise ReaderError(
                 f"{path}: entry {info.filename!r}{inside} would inflate to "
                 f"{_mib(info.file_size)}, more than the {_mib(limit)} this "

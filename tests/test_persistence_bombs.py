@@ -85,7 +85,7 @@ def test_inner_schema_bombs_are_refused(model_file, tmp_path):
     members[STATE] = json_bomb(17)
     bomb = tmp_path / "bomb.s2sp"
     bomb.write_bytes(zip_bytes(members))
-    refused(bomb, f"'{STATE}'", "17.0 MiB")
+    assert "trusted" not in refused(bomb, f"'{STATE}'", "17.0 MiB")
     # the skops payload's schema.json, inside model.skops
     old = tmp_path / "old.s2sp"
     save_skops(SelectColumns(features=["odom.x"]), old)
