@@ -226,16 +226,15 @@ def class_paths(tree) -> set[str]:
     """Every class path a tree names (instances and classes)."""
     found = set()
     stack = [tree]
+    containers = (list, dict)
     while stack:
         node = stack.pop()
-        if isinstance(node, list):
-            stack.extend(node)
-        elif isinstance(node, dict):
-            if node.get("$") in ("object", "type") and isinstance(
-                node.get("class"), str
-            ):
+        if type(node) is dict:
+            if node.get("$") in ("object", "type") and type(node.get("class")) is str:
                 found.add(node["class"])
-            stack.extend(node.values())
+            node = node.values()
+        # empty containers name nothing: not pushed
+        stack.extend(v for v in node if type(v) in containers and v)
     return found
 
 
@@ -255,6 +254,8 @@ def decode(tree, array: Callable[[str], np.ndarray], resolve: Callable[[str], ty
         if node is None or type(node) in (bool, int, float, str):
             return node
         if type(node) is list:
+            if not any(type(v) in (list, dict) for v in node):
+                return node  # primitives only: json.loads's own fresh list
             return [build(v) for v in node]
         if type(node) is not dict:
             raise Malformed(f"a node of type {type(node).__name__}")
