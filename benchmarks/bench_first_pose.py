@@ -13,9 +13,11 @@ and saved; then, each in a fresh process:
 - the same two for the same model saved in format version 1, for comparison
   (``--no-compare`` skips them).
 
-Each figure is the best and the median of ``--repeat`` runs (2 cores: other
-load inflates single runs), with the peak resident memory of the runs. The
-machine, its load average before and after, and the commands are printed.
+Each figure is the best and the median wall time of ``--repeat`` runs, the
+commands taking turns (2 cores: other load inflates single runs), the median
+CPU time (user + system: about the wall time on a quiet machine, the commands
+being single-threaded) and the peak resident memory. The machine, its load
+average before and after, and the commands are printed.
 
 Run::
 
@@ -47,8 +49,8 @@ done = subprocess.run(sys.argv[1:], capture_output=True, text=True)
 wall = time.perf_counter() - start
 if done.returncode:
     sys.exit(done.stderr[-2000:])
-kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-print(wall, kib)
+usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss)
 """
 
 
@@ -65,22 +67,37 @@ def machine() -> str:
     return f"{platform.node()}: {os.cpu_count()} cores, {model}, Python {python}"
 
 
-def timed(command: list[str], repeat: int, env: dict) -> tuple[float, float, float]:
-    """Best and median wall time (s) and peak RSS (MiB) of ``command``."""
-    walls, peaks = [], []
+def run_once(command: list[str], env: dict) -> tuple[float, float, float]:
+    """Wall time (s), CPU time (s, user + system) and peak RSS (MiB) of one
+    run of ``command`` in a fresh process."""
+    done = subprocess.run(
+        [sys.executable, "-c", MEASURE, *command],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    if done.returncode:
+        raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
+    wall, cpu, kib = done.stdout.split()
+    return float(wall), float(cpu), int(kib) / 1024
+
+
+def timed(commands: dict, repeat: int, env: dict) -> dict:
+    """``{label: (best wall, median wall, median CPU, peak RSS)}``; the
+    commands take turns, so that load from elsewhere falls on all alike."""
+    runs = {label: [] for label in commands}
     for _ in range(repeat):
-        done = subprocess.run(
-            [sys.executable, "-c", MEASURE, *command],
-            capture_output=True,
-            text=True,
-            env=env,
+        for label, command in commands.items():
+            runs[label].append(run_once(command, env))
+    return {
+        label: (
+            min(r[0] for r in got),
+            statistics.median(r[0] for r in got),
+            statistics.median(r[1] for r in got),
+            max(r[2] for r in got),
         )
-        if done.returncode:
-            raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
-        wall, kib = done.stdout.split()
-        walls.append(float(wall))
-        peaks.append(int(kib) / 1024)
-    return min(walls), statistics.median(walls), max(peaks)
+        for label, got in runs.items()
+    }
 
 
 def main() -> None:
@@ -123,26 +140,20 @@ def main() -> None:
             subprocess.run([sys.executable, "-c", code], check=True, env=env)
             models["format 1 (skops)"] = old
         load_before = os.getloadavg()
-        rows = []
+        commands = {}
         for label, path in models.items():
             out = tmp / "poses.csv"
-            predict = [
+            commands[f"predict, first second ({label})"] = [
                 *cli, "predict", "--model", str(path), "--bag", str(bag),
                 "--start", "0", "--end", "1", "--out", str(out), "--force",
                 "--quiet",
             ]  # fmt: skip
-            load = [
+            commands[f"import + load_model ({label})"] = [
                 sys.executable, "-W", "ignore", "-c",
                 f"from seq2seq_pose import load_model; load_model({str(path)!r})",
             ]  # fmt: skip
-            rows.append(
-                (f"predict, first second ({label})", timed(predict, args.repeat, env))
-            )
-            rows.append(
-                (f"import + load_model ({label})", timed(load, args.repeat, env))
-            )
-        skops = [sys.executable, "-c", "import skops.io"]
-        rows.append(("import skops.io alone", timed(skops, args.repeat, env)))
+        commands["import skops.io alone"] = [sys.executable, "-c", "import skops.io"]
+        rows = timed(commands, args.repeat, env)
         load_after = os.getloadavg()
 
     print(f"machine: {machine()}")
@@ -158,10 +169,16 @@ def main() -> None:
           "--preset best --model best.zip")  # fmt: skip
     print("first pose: seq2seq-pose predict --model best.zip --bag "
           "mit-csail.orig.bag --start 0 --end 1 --out poses.csv")  # fmt: skip
-    print(f"best / median of {args.repeat} runs, peak RSS:")
-    width = max(len(label) for label, _ in rows)
-    for label, (best, median, peak) in rows:
-        print(f"  {label:<{width}}  {best:6.2f} s  {median:6.2f} s  {peak:6.0f} MiB")
+    print(
+        f"wall time best / median of {args.repeat} runs (taking turns), CPU "
+        "time (user + system, median: about a quiet machine's wall time), peak RSS:"
+    )
+    width = max(len(label) for label in rows)
+    for label, (best, median, cpu, peak) in rows.items():
+        print(
+            f"  {label:<{width}}  {best:6.2f} s  {median:6.2f} s  CPU {cpu:5.2f} s"
+            f"  {peak:5.0f} MiB"
+        )
 
 
 if __name__ == "__main__":
