@@ -516,7 +516,11 @@ def test_deeply_nested_json(model_file, skops_file, tmp_path):
     bad = rewrite(model_file, tmp_path / "deep.s2sp", {"metadata.json": deep + b"}"})
     refused(bad, "nested too deeply")
     for depth in (200_000, 900):  # too deep for json, for the decoder
-        deep = b'{"root": ' + b"[" * depth + b"]" * depth + b"}"
+        deep = (
+            b'{"root": {"$": "object", "id": 0, "class": '
+            b'"seq2seq_pose.preprocessing._columns.SelectColumns", "state": '
+            b'{"$": "dict", "items": [["x", ' + b"[" * depth + b"]" * depth + b"]]}}}"
+        )
         bad = rewrite(model_file, tmp_path / "deep1.s2sp", {"model.json": deep})
         refused(bad, "nested too deeply")
     model_file = skops_file
