@@ -17,12 +17,9 @@ Stamps are the ``ipc_timestamp`` fields (seconds).
 
 from __future__ import annotations
 
-import gzip
-import io
 import math
 import os
 import warnings
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +27,9 @@ import numpy as np
 from .._validation import check_recording
 from .._warnings import warn
 from ..exceptions import DataWarning, ReaderError, RecordingError
-from ._files import file_problem, parse_float, parse_int
+from ._files import file_problem, parse_float, parse_int, text_lines
 from ._frames import laser_frame, planar_odom_frame, pose_frame, reader_error
 
-_GZIP_MAGIC = b"\x1f\x8b"
 # Printed stamps are unusable when more than this share of the lines repeat
 # the stamp of the line before (too few digits printed to tell them apart).
 _REPEATED_SHARE = 0.25
@@ -221,15 +217,6 @@ class _Log:
         laser.stamps.append(stamp)
 
 
-def _open_text(path: Path):
-    """A text stream of a plain or gzipped log (sniffed, not by suffix)."""
-    with path.open("rb") as raw:
-        magic = raw.read(2)
-    if magic == _GZIP_MAGIC:
-        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="latin-1")
-    return path.open("r", encoding="latin-1")
-
-
 def read_carmen(
     path,
     *,
@@ -275,7 +262,9 @@ def read_carmen(
     Raises
     ------
     ReaderError
-        A missing, empty, truncated or corrupt (gzip) file, a malformed line
+        A missing, empty, truncated or corrupt (gzip) file, gzip data that
+        inflates more than 10 times (and past 8 MiB: a gzip bomb), a line
+        of over a million characters, a malformed line
         (its line number: a field that is no number, a NaN or inf
         timestamp, a laser line with 0 readings), a laser whose beam count
         changes, or a log without laser or odometry lines.
@@ -295,17 +284,11 @@ def read_carmen(
     if path.stat().st_size == 0:
         raise reader_error(path, "the file is empty")
     log = _Log()
-    lineno = 0
-    try:
-        with _open_text(path) as text:
-            for lineno, line in enumerate(text, start=1):
-                log.parse(line, lineno)
+    try:  # bounded: a gzip bomb or an endless line is a ReaderError
+        for lineno, line in text_lines(path):
+            log.parse(line, lineno)
     except ReaderError as exc:
         raise reader_error(path, str(exc)) from None
-    except (OSError, EOFError, UnicodeError, zlib.error) as exc:  # corrupt gzip
-        raise reader_error(
-            path, f"cannot read past line {lineno} ({type(exc).__name__}: {exc})"
-        ) from exc
     for laser in log.lasers.values():
         if laser.changed:
             warnings.warn(

@@ -10,6 +10,7 @@ type is recognised from the columns and mapped to the same frames as
 
 from __future__ import annotations
 
+import io
 import os
 import warnings
 from collections.abc import Mapping
@@ -22,7 +23,7 @@ from .._angles import quat_to_yaw
 from .._robot import TICKS_PER_REV
 from .._validation import LASER_ATTRS, check_recording
 from ..exceptions import DataWarning, ReaderError
-from ._files import file_problem
+from ._files import file_problem, is_gzip, read_bytes
 from ._frames import (
     encoder_frame,
     laser_frame,
@@ -127,8 +128,13 @@ def _read_one(path: Path, ticks_per_rev) -> pd.DataFrame:
         raise ReaderError(problem)
     if path.stat().st_size == 0:
         raise ReaderError("the file is empty")
+    data = read_bytes(path) if is_gzip(path) else None  # a bomb: ReaderError
+
+    def source():  # read twice below: the header, then the whole table
+        return path if data is None else io.BytesIO(data)
+
     try:
-        header = pd.read_csv(path, nrows=0).columns
+        header = pd.read_csv(source(), nrows=0).columns
     except Exception as exc:
         raise ReaderError(f"not a CSV export ({exc})") from exc
     if STAMP_COLUMN not in header:
@@ -150,7 +156,11 @@ def _read_one(path: Path, ticks_per_rev) -> pd.DataFrame:
         with warnings.catch_warnings():
             warnings.simplefilter("error", pd.errors.ParserWarning)
             table = pd.read_csv(
-                path, index_col=False, engine="c", keep_default_na=False, na_values=_NAN
+                source(),
+                index_col=False,
+                engine="c",
+                keep_default_na=False,
+                na_values=_NAN,
             )
     except Exception as exc:  # a row with too many fields, bad quoting ...
         raise ReaderError(f"malformed CSV ({exc})".strip()) from exc

@@ -13,8 +13,9 @@ import numpy as np
 
 from .._validation import is_laser_frame, laser_geometry
 from ..exceptions import DataWarning, ReaderError
-from ._carmen import ORDER_STEP, _open_text
+from ._carmen import ORDER_STEP
 from ._dispatch import _reader, read_recording
+from ._files import file_problem, text_lines
 from ._frames import reader_error, topic_key
 
 
@@ -52,11 +53,10 @@ def _file_order(frame) -> bool:
 
 def _carmen_kinds(path: Path) -> Counter:
     kinds: Counter = Counter()
-    with _open_text(path) as text:
-        for line in text:
-            word = line.split(maxsplit=1)[:1]
-            if word and not word[0].startswith("#"):
-                kinds[word[0]] += 1
+    for _, line in text_lines(path):  # read_carmen has read it within bounds
+        word = line.split(maxsplit=1)[:1]
+        if word and not word[0].startswith("#"):
+            kinds[word[0]] += 1
     return kinds
 
 
@@ -117,8 +117,9 @@ def describe_recording(path) -> dict:
     361
     """
     path = Path(os.fspath(path))
-    if not path.exists():
-        raise reader_error(path, "no such file or folder")
+    problem = file_problem(path, folder_ok=True)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise reader_error(path, problem)
     reader = _reader(path)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DataWarning)

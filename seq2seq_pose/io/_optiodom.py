@@ -11,11 +11,9 @@ pose on the same clock. A run may be gzipped (detected from its content).
 
 from __future__ import annotations
 
-import gzip
 import math
 import os
 import re
-import zlib
 
 import numpy as np
 import pandas as pd
@@ -23,6 +21,7 @@ import pandas as pd
 from .._angles import wrap_angle
 from .._validation import ENCODER_FIELDS, GROUND_TRUTH_FIELDS, STAMP, check_recording
 from ..exceptions import ReaderError
+from ._files import file_problem, gunzip, parse_float
 
 N_FIELDS = 8
 _RUN_INDEX = re.compile(r"run-(\d+)")
@@ -40,6 +39,10 @@ def _name(source) -> str:
 def _read_text(source) -> str:
     """Text of a plain or gzipped file: a path, a Traversable or a binary file."""
     name = _name(source)
+    if isinstance(source, (str, os.PathLike)):
+        problem = file_problem(source)
+        if problem is not None:  # missing, a FIFO, a device, a symlink loop
+            raise ReaderError(f"{name}: {problem}")
     try:
         if hasattr(source, "read"):
             raw = source.read()
@@ -57,13 +60,10 @@ def _read_text(source) -> str:
         raise ReaderError(f"{name}: cannot read it ({exc.strerror or exc})") from None
     if isinstance(raw, str):
         return raw
-    if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError, zlib.error) as exc:
-            raise ReaderError(
-                f"{name}: corrupt or truncated gzip data ({exc})"
-            ) from None
+    try:  # bounded: a gzip bomb is a ReaderError, not a MemoryError
+        raw = gunzip(raw)
+    except ReaderError as exc:
+        raise ReaderError(f"{name}: {exc}") from None
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -81,12 +81,15 @@ def _parse_run(text: str, name: str) -> np.ndarray:
                 f"{name}, line {number}: expected {N_FIELDS} comma-separated fields "
                 f"(time, x, y, yaw, odo1..odo4), got {len(fields)}"
             )
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            raise ReaderError(
-                f"{name}, line {number}: non-numeric field in {line.strip()[:80]!r}"
-            ) from None
+        values = []
+        for column, field in enumerate(fields, start=1):
+            try:  # parse_float: "0_4" is no number here, not 4.0
+                values.append(parse_float(field))
+            except ValueError:
+                raise ReaderError(
+                    f"{name}, line {number}, column {column}: {field.strip()[:40]!r} "
+                    "is not a number"
+                ) from None
         if not all(math.isfinite(v) for v in values):
             raise ReaderError(f"{name}, line {number}: non-finite value (NaN or inf)")
         rows.append(values)
@@ -124,7 +127,7 @@ def read_optiodom_metadata(metadata_csv) -> dict:
             meta[key] = cells[0] if cells else ""
             continue
         try:
-            meta[key] = [float(c) for c in cells]
+            meta[key] = [parse_float(c) for c in cells]
         except ValueError:
             raise ReaderError(
                 f"{name}, line {number}: non-numeric value for {key!r} "
