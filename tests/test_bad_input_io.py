@@ -217,8 +217,10 @@ def test_read_topic_csv_on_malformed_exports(kind, n, mutation, data, workdir):
     rows = []
     for i in range(n):
         values = ["0.5"] * len(fields)
-        if kind in ("odom", "pose"):
-            values[fields.index(f"{fields[0][:-10]}orientation.w")] = "1.0"
+        if kind in ("odom", "pose"):  # a unit quaternion: the others are refused
+            prefix = fields[0][:-10]
+            for axis, value in zip("xyzw", ("0.0", "0.0", "0.6", "0.8")):
+                values[fields.index(f"{prefix}orientation.{axis}")] = value
         rows.append([str(10**9 * i), str(i), str(10**9 + 10**8 * i), "base", *values])
     j = data.draw(st.integers(len(CSV_HEADER), len(header) - 1))
     culprit = header[j]

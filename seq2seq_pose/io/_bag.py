@@ -34,9 +34,13 @@ from .._warnings import external_stacklevel
 from ..exceptions import DataWarning, ReaderError, RecordingError
 from ._files import file_problem
 from ._frames import (
+    check_laser_geometry,
+    check_stamps,
+    check_unit_quaternions,
     encoder_frame,
     frame_layout,
     laser_frame,
+    negative_ranges_to_nan,
     odom_frame,
     pose_frame,
     reader_error,
@@ -94,8 +98,10 @@ class _Topic:
         return ReaderError(f"topic {self.topic!r}, message {len(self.rows)}: {message}")
 
     def table(self) -> tuple[np.ndarray, np.ndarray]:
-        """Stamps (s) and the ``(n, n_values)`` value block."""
+        """Stamps (s) and the ``(n, n_values)`` value block; header stamps no
+        robot produces are a ReaderError naming the message."""
         data = np.array(self.rows, dtype=np.float64).reshape(-1, 2 + self.n_values)
+        check_stamps(data[:, 0], data[:, 1], self.topic)
         return stamps_from_ns(data[:, 0], data[:, 1]), data[:, 2:]
 
 
@@ -110,7 +116,9 @@ class _Odometry(_Topic):
         )
 
     def frame(self, ticks_per_rev):
-        return odom_frame(*self.table())
+        stamps, values = self.table()
+        check_unit_quaternions(values[:, 2:6], self.topic)
+        return odom_frame(stamps, values)
 
 
 class _Pose(_Topic):
@@ -132,6 +140,7 @@ class _Pose(_Topic):
                 f"topic {self.topic!r}: message {zero[0]} has an all-zero quaternion "
                 f"({zero.size} such message(s)); its yaw is undefined"
             )
+        check_unit_quaternions(v[:, 2:6], self.topic)
         yaw = quat_to_yaw(v[:, 2], v[:, 3], v[:, 4], v[:, 5])
         return pose_frame(stamps, np.column_stack([v[:, 0], v[:, 1], yaw]))
 
@@ -246,12 +255,12 @@ class _LaserScan(_Topic):
                 stacklevel=external_stacklevel(),
             )
         data = np.array(self.rows, dtype=np.float64).reshape(-1, 2)
+        check_stamps(data[:, 0], data[:, 1], self.topic)
+        geometry = dict(zip(LASER_ATTRS, self.geometry))
+        check_laser_geometry(geometry, len(self.ranges[0]), self.topic)
         ranges = self._resampled() if self.other else np.stack(self.ranges)
-        return laser_frame(
-            stamps_from_ns(data[:, 0], data[:, 1]),
-            ranges,
-            dict(zip(LASER_ATTRS, self.geometry)),
-        )
+        ranges = negative_ranges_to_nan(ranges, self.topic)
+        return laser_frame(stamps_from_ns(data[:, 0], data[:, 1]), ranges, geometry)
 
 
 _READERS = {
@@ -444,7 +453,11 @@ def read_bag(path, topics=None, rename=None, *, ticks_per_rev=TICKS_PER_REV):
     ReaderError
         Missing, empty, truncated or corrupt file; a requested topic missing
         (the message lists the topics the bag has) or of an unsupported type
-        (named).
+        (named); values no robot produces, naming the topic and message: a
+        header stamp with negative seconds (a ROS 1 ``0xFFFFFFFF`` read as
+        -1) or more than a week from its topic's median stamp, an orientation
+        quaternion whose norm is not 1 (within 0.01), a laser
+        ``angle_increment`` of 0.
 
     Warns
     -----
@@ -454,6 +467,10 @@ def read_bag(path, topics=None, rename=None, *, ticks_per_rev=TICKS_PER_REV):
         first (the nearest beam at each of its angles; NaN, which
         :class:`~seq2seq_pose.LidarDecimator` reads as no return, where a
         message has no beam there), with one warning naming the counts.
+        Negative range readings (no laser measures them: corrupt messages)
+        become NaN, with one warning naming their count and first message;
+        readings beyond ``range_max`` are kept (the no-return convention of
+        many drivers, e.g. 81.9 m; read downstream as no return).
 
     Examples
     --------

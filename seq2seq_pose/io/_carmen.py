@@ -28,7 +28,14 @@ from .._validation import check_recording
 from .._warnings import warn
 from ..exceptions import DataWarning, ReaderError, RecordingError
 from ._files import file_problem, parse_float, parse_int, text_lines
-from ._frames import laser_frame, planar_odom_frame, pose_frame, reader_error
+from ._frames import (
+    check_laser_geometry,
+    laser_frame,
+    negative_ranges_to_nan,
+    planar_odom_frame,
+    pose_frame,
+    reader_error,
+)
 
 # Printed stamps are unusable when more than this share of the lines repeat
 # the stamp of the line before (too few digits printed to tell them apart).
@@ -320,7 +327,11 @@ def _recording(log: _Log, laser_poses, fov, range_min, range_max) -> dict:
             "range_max": range_max,
         }
         stamps, ordered = _file_order(laser.stamps, names[kind])
-        frame = laser_frame(stamps, np.array(laser.ranges).reshape(-1, n), geometry)
+        check_laser_geometry(geometry, n, names[kind])
+        ranges = negative_ranges_to_nan(
+            np.array(laser.ranges).reshape(-1, n), names[kind]
+        )
+        frame = laser_frame(stamps, ranges, geometry)
         frame.attrs["carmen_params"] = dict(log.params)
         if ordered:
             frame.attrs["stamps"] = "file order"

@@ -25,8 +25,11 @@ from .._validation import LASER_ATTRS, check_recording
 from ..exceptions import DataWarning, ReaderError
 from ._files import file_problem, is_gzip, read_bytes
 from ._frames import (
+    check_laser_geometry,
+    check_unit_quaternions,
     encoder_frame,
     laser_frame,
+    negative_ranges_to_nan,
     odom_frame,
     pose_frame,
     reader_error,
@@ -170,7 +173,7 @@ def _read_one(path: Path, ticks_per_rev) -> pd.DataFrame:
     values = _numeric(table, fields)
     if layout == "laser":
         _check_geometry(path, values[:, :4])
-    return _frame(layout, stamps, values, ticks_per_rev)
+    return _frame(layout, stamps, values, ticks_per_rev, str(path))
 
 
 def _numeric(table: pd.DataFrame, fields: list[str]) -> np.ndarray:
@@ -211,13 +214,18 @@ def _check_geometry(path: Path, geometry: np.ndarray) -> None:
         )
 
 
-def _frame(layout, stamps, values, ticks_per_rev) -> pd.DataFrame:
+def _frame(layout, stamps, values, ticks_per_rev, name) -> pd.DataFrame:
+    # The error and warning messages are prefixed with the file and topic.
     if layout == "laser":
         geometry = dict(zip(LASER_ATTRS, values[0, :4]))
-        return laser_frame(stamps, values[:, 4:], geometry)
+        check_laser_geometry(geometry, values.shape[1] - 4, None)
+        ranges = negative_ranges_to_nan(values[:, 4:], None, name)
+        return laser_frame(stamps, ranges, geometry)
     if layout == "odom":
+        check_unit_quaternions(values[:, 2:6], None)
         return odom_frame(stamps, values)
     if layout == "pose":
+        check_unit_quaternions(values[:, 2:6], None)
         yaw = quat_to_yaw(*values[:, 2:6].T)
         return pose_frame(stamps, np.column_stack([values[:, :2], yaw]))
     if values.shape[1] != 4:

@@ -57,7 +57,7 @@ def file_problem(path, *, folder_ok: bool = False) -> str | None:
     if stat.S_ISREG(mode) or (folder_ok and stat.S_ISDIR(mode)):
         return None
     kinds = [
-        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISDIR, "a folder (directory)"),
         (stat.S_ISFIFO, "a FIFO (named pipe)"),
         (stat.S_ISCHR, "a character device"),
         (stat.S_ISBLK, "a block device"),

@@ -87,8 +87,8 @@ def _parse_run(text: str, name: str) -> np.ndarray:
                 values.append(parse_float(field))
             except ValueError:
                 raise ReaderError(
-                    f"{name}, line {number}, column {column}: {field.strip()[:40]!r} "
-                    "is not a number"
+                    f"{name}, line {number}: non-numeric field "
+                    f"{field.strip()[:40]!r} in column {column}"
                 ) from None
         if not all(math.isfinite(v) for v in values):
             raise ReaderError(f"{name}, line {number}: non-finite value (NaN or inf)")
