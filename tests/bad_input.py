@@ -46,9 +46,11 @@ NET_COMPONENTS = (
     "PoseModel.predict",
 )
 METHODS = ("next", "previous", "nearest", "linear")  # of SyncTopics
-HANG_S = 20  # a single call longer than this is a hang
+HANG_S = 300  # a hang guard only (a read blocked on a FIFO): far above any load
 SETTINGS = {
-    "deadline": 5000,  # ms; generous, every example is tiny
+    # None: no test depends on the machine's speed (a 5 s deadline failed on a
+    # loaded 2-core machine: DeadlineExceeded at 7.3 s); hangs are HANG_S.
+    "deadline": None,
     "derandomize": True,  # the same examples on every run and in CI
     "database": None,
     "phases": [Phase.explicit, Phase.generate, Phase.shrink],  # no libcst "explain"

@@ -13,8 +13,28 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import HealthCheck, Phase, settings
 
 from seq2seq_pose._validation import range_field
+
+# No test may depend on the machine's speed: the "seq2seq_pose" profile has no
+# deadline (a loaded 2-core CI machine once took 7.3 s for an example that
+# hypothesis's default 200 ms, or a 5 s deadline, would fail), the same
+# examples on every run (derandomize, no database) and no health check that
+# times the data generation. Loaded for the whole suite, in CI too; another
+# profile only through HYPOTHESIS_PROFILE (e.g. "dev": fewer examples).
+PROFILE = {
+    "deadline": None,
+    "derandomize": True,
+    "database": None,
+    "max_examples": 100,
+    "print_blob": True,
+    "phases": [Phase.explicit, Phase.generate, Phase.shrink],  # no libcst "explain"
+    "suppress_health_check": [HealthCheck.too_slow, HealthCheck.filter_too_much],
+}
+settings.register_profile("seq2seq_pose", **PROFILE)
+settings.register_profile("dev", **{**PROFILE, "max_examples": 10})
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "seq2seq_pose"))
 
 
 def pytest_configure(config):

@@ -34,7 +34,7 @@ from seq2seq_pose._validation import range_field
 
 # pose_model, fitted once for the module, also loads torch and the networks and
 # runs their first fit before any timed example: alone in a worker, the first
-# example would pay for them and exceed hypothesis's deadline.
+# example would pay for them (hypothesis has no deadline, see conftest.py).
 pytestmark = pytest.mark.usefixtures("bad_input_counts", "pose_model")
 
 

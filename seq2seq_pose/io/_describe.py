@@ -95,7 +95,8 @@ def describe_recording(path) -> dict:
     info : dict
         ``path``, ``format``, ``start``, ``end``, ``duration`` (s) and
         ``topics``: one dict per topic (bags: every topic, read or not, with
-        its message ``type``; CARMEN logs: the frames read, with the count of
+        its message ``type`` and, if not read, ``not_read``: ``"no messages"``
+        or ``"unsupported type"``; CARMEN logs: the frames read, with the count of
         each message type in ``messages_by_type``) with ``key`` (the frame
         name in the recording, ``None`` if not read), ``messages``,
         ``rate_hz``, ``start``, ``end`` and, for lasers, ``laser`` (``beams``,
@@ -128,12 +129,18 @@ def describe_recording(path) -> dict:
     topics = []
     name = reader.__name__
     if name == "read_bag":
+        from ._bag import _reader_class
+
         info["format"] = (
             "ROS 2 bag" if path.is_dir() or path.suffix != ".bag" else ("ROS 1 bag")
         )
         for topic, (msgtype, count) in sorted(_bag_topics(path).items()):
             key = topic_key(topic)
             entry = {"topic": topic, "type": msgtype, "messages": count, "key": None}
+            if key not in recording:  # say why: an empty topic is no unknown type
+                entry["not_read"] = (
+                    "no messages" if _reader_class(msgtype) else "unsupported type"
+                )
             if key in recording:
                 entry.update(_frame_entry(key, recording[key]))
                 entry["messages"] = count
@@ -173,7 +180,8 @@ def format_description(info: dict) -> str:
         rate = t.get("rate_hz")
         rate_text = f", {rate:.2f} Hz" if rate else ""
         key = t.get("key")
-        read = f" -> frame '{key}'" if key else "  [not read: unsupported type]"
+        why = t.get("not_read", "unsupported type")
+        read = f" -> frame '{key}'" if key else f"  [not read: {why}]"
         if key is not None and key == t["topic"]:
             read = ""
         count = int(t["messages"])
