@@ -614,3 +614,75 @@ hostile_toml_value = st.one_of(
         st.sampled_from([("[", "]"), ("{a=", "}")]), st.integers(3000, 100_000)
     ).map(lambda t: t[0][0] * t[1] + "1" + t[0][1] * t[1]),
 )
+
+
+# ------------------------------------------- issue 24: readers and CLI outputs
+# (the inputs engineer's block: gzip bombs, outputs that appear mid-run,
+# values no robot produces)
+class GzipBomb(NamedTuple):
+    """Gzip bytes of ``members`` copies of ``chunk`` (a multi-member gzip
+    file: small to write, gigabytes to inflate)."""
+
+    data: bytes
+    kind: str  # "zeros", "newlines", "lines" (valid CARMEN lines), "long_line"
+    inflated: int  # bytes once inflated
+
+
+_BOMB_CHUNKS = {
+    "zeros": b"\0",
+    "newlines": b"\n",
+    "lines": b"ODOM 0 0 0 0 0 0 1.0 host 1.0\n",
+    "long_line": b"0 ",
+}
+
+
+@st.composite
+def gzip_bomb(draw, min_inflated: int = 9 << 20) -> GzipBomb:
+    """A gzip bomb that inflates to between ``min_inflated`` bytes and 2 GiB."""
+    import gzip
+
+    kind = draw(st.sampled_from(sorted(_BOMB_CHUNKS)))
+    unit = _BOMB_CHUNKS[kind]
+    chunk = unit * ((1 << 20) // len(unit))  # about 1 MiB inflated
+    member = gzip.compress(chunk, 9)
+    members = draw(st.integers(-(-min_inflated // len(chunk)), 2048))
+    return GzipBomb(member * members, kind, members * len(chunk))
+
+
+# The moment a file appears at an output's path while a command runs: before
+# the work starts, during it, or just before the output is published.
+MID_RUN_MOMENTS = ("before", "during", "publish")
+mid_run_output = st.tuples(
+    st.sampled_from(MID_RUN_MOMENTS),
+    st.sampled_from(["file", "symlink", "folder"]),
+)
+
+
+class NonPhysical(NamedTuple):
+    """A value of one field of one message that no robot produces."""
+
+    field: str  # "sec", "nanosec", "range", "quaternion"
+    message: int
+    value: float
+
+
+@st.composite
+def non_physical_value(draw, n_messages: int = 5) -> NonPhysical:
+    """A header stamp, laser range or quaternion component no robot writes:
+    negative seconds (a ROS 1 ``0xFFFFFFFF`` read as -1), seconds more than a
+    week from the others (a flipped high bit), nanoseconds of 1e9 or more, a
+    negative range (-0.518 m ... -2e38 m), a quaternion far from unit norm."""
+    field = draw(st.sampled_from(["sec", "sec_far", "nanosec", "range", "quaternion"]))
+    message = draw(st.integers(0, n_messages - 1))
+    value = {
+        "sec": st.sampled_from([-1, -(2**31), -2]),
+        "sec_far": st.integers(20, 30).map(lambda bit: float(1 << bit)),
+        "nanosec": st.integers(10**9, 2**32 - 1),
+        "range": st.one_of(
+            st.floats(-3e38, -1e-3), st.sampled_from([-0.518, -2e38, -1.0])
+        ),
+        "quaternion": st.one_of(
+            st.floats(-1e300, -2.0), st.floats(2.0, 1e300), st.just(-5.5e303)
+        ),
+    }[field]
+    return NonPhysical(field, message, float(draw(value)))
