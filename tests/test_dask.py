@@ -31,6 +31,7 @@ def _torch_threads():
     return torch.get_num_threads()
 
 
+@pytest.mark.slow  # a cluster of 2 processes: 153 s on a loaded 2-core machine
 def test_grid_search_on_a_local_cluster_matches_n_jobs_1():
     frame = SyncTopics().fit_transform(make_monarch_run(10.0, random_state=0))
     y = orientation_target(frame)
