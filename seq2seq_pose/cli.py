@@ -71,6 +71,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     info.add_argument("path", help="bag, ROS 2 bag folder, CARMEN log, CSV folder")
     info.add_argument("--json", help="also write the description as JSON here")
+    info.add_argument("--force", action="store_true", help="replace an existing --json")
 
     fit = sub.add_parser("fit", help="fit the pose model on a recording")
     fit.add_argument("--bag", required=True, help="recording (bag, CSV, CARMEN)")
@@ -170,6 +171,9 @@ def _build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--align", action="store_true", help="SE(2)-align before ATE")
     evaluate.add_argument("--plot", help="write an aligned trajectory plot (.png)")
     evaluate.add_argument("--json", help="write the result as JSON")
+    evaluate.add_argument(
+        "--force", action="store_true", help="replace an existing --json file"
+    )
     return parser
 
 
@@ -222,6 +226,18 @@ def _output(path, force: bool) -> Path:
         raise CommandError(f"{path} is a directory, not a file") from None
     _writable_folder(path.parent)
     return path
+
+
+def _publish_text(path, text: str, force: bool) -> None:
+    """Write ``text`` atomically; without ``force`` exclusively (a file that
+    appeared while the command ran is kept: a one-line error)."""
+    try:
+        write_text(path, text, overwrite=force)
+    except (FileExistsError, IsADirectoryError):
+        raise CommandError(
+            f"{path} appeared while this ran and was left as it is; nothing "
+            "written (--force replaces it)"
+        ) from None
 
 
 def _demo(args) -> int:
@@ -354,44 +370,17 @@ def _pose_file_kind(path: Path) -> str:
 
 
 def _read_pose_csv(path: Path) -> pd.DataFrame:
-    from .io import pose_frame_of
+    from .io._poses import read_pose_csv
 
-    try:
-        frame = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeError) as exc:
-        raise ReaderError(f"{path}: not a CSV of poses ({exc})") from None
-    frame = frame.rename(columns=lambda c: str(c).strip().lstrip("#").strip())
-    if "stamp" not in frame.columns:
-        for alias in ("timestamp", "time", "t", "%time"):
-            if alias in frame.columns:
-                frame = frame.rename(columns={alias: "stamp"})
-                break
-    try:
-        return pose_frame_of(frame, str(path))
-    except Seq2SeqPoseError as exc:
-        raise ReaderError(
-            f"{exc} (a pose CSV has columns stamp, x, y and yaw (rad) or qx, qy, qz, "
-            "qw)"
-        ) from None
+    return read_pose_csv(path)  # strict: 0_4 is no number
 
 
 def _read_poses(path, what: str = "poses") -> pd.DataFrame:
     """``stamp, x, y, yaw`` of a CSV or TUM file."""
-    from .io import read_tum
+    from .io._poses import read_poses
 
-    path = Path(path)
-    if not path.is_file():
-        raise CommandError(f"{path}: no such {what} file")
-    kind = _pose_file_kind(path)
-    if kind == "csv":
-        return _read_pose_csv(path)
-    if kind == "tum":
-        frame = read_tum(path)
-        return frame
-    raise CommandError(
-        f"{path}: {what} must be a CSV (stamp, x, y, yaw) or a TUM file; KITTI files "
-        "have no stamps"
-    )
+    # FIFOs, folders, devices, symlink loops named as what they are; 0_4 refused
+    return read_poses(path, what)
 
 
 def _load_ground_truth(spec: str, recording: dict | None, bag) -> tuple:
@@ -731,6 +720,36 @@ def _kitti_rows(poses: pd.DataFrame) -> np.ndarray:
     return np.column_stack([c, -s, zero, x, s, c, zero, y, zero, zero, one, zero])
 
 
+def _unmatched_note(recording: dict, poses, bundle) -> str:
+    """A line on the laser messages that got no pose (those SyncTopics drops at
+    the edges: stamped after the last, or before the first, message of
+    another input topic), or ``""``."""
+    stamps = poses["stamp"].to_numpy() if len(poses) else np.empty(0)
+    lasers = [k for k, f in recording.items() if "range_0000" in f.columns]
+    inputs = [k for k in (bundle.get("inputs") or recording) if k in recording]
+    for key in lasers:
+        laser = recording[key]["stamp"].to_numpy()
+        missing = laser[~np.isin(laser, stamps)]
+        if not 0 < 2 * missing.size < laser.size:  # not the reference laser
+            continue
+        reasons = []
+        for other in inputs:
+            t = recording[other]["stamp"].to_numpy()
+            if other == key or not len(t):
+                continue
+            after, before = int(np.sum(missing > t[-1])), int(np.sum(missing < t[0]))
+            if after:
+                reasons.append(f"{after} after the last {other!r} message")
+            if before:
+                reasons.append(f"{before} before the first {other!r} message")
+        why = f" (stamped {', '.join(reasons)})" if reasons else ""
+        return (
+            f"note: {missing.size} of {laser.size} {key!r} messages got no pose"
+            f"{why}: no motion to interpolate there\n"
+        )
+    return ""
+
+
 def _predict(args) -> int:
     from .io import write_tum
 
@@ -761,15 +780,23 @@ def _predict(args) -> int:
             )
         except InvalidParameterError as exc:
             raise CommandError(f"--start-pose: {exc}") from exc
-    # --force was checked before the work (_output): replace what is there.
-    if args.format == "tum":
-        write_tum(out, poses, overwrite=True)
-    else:
-        with atomic_write(out, "w", overwrite=True, newline="") as fh:
-            if args.format == "kitti":
-                np.savetxt(fh, _kitti_rows(poses), fmt="%.9f")
-            else:
-                poses.to_csv(fh, index=False)
+    # Without --force the file is published exclusively: one that appeared
+    # while this ran (another program, a second predict) is kept, exit 1.
+    try:
+        if args.format == "tum":
+            write_tum(out, poses, overwrite=args.force)
+        else:
+            with atomic_write(out, "w", overwrite=args.force, newline="") as fh:
+                if args.format == "kitti":
+                    np.savetxt(fh, _kitti_rows(poses), fmt="%.9f")
+                else:
+                    poses.to_csv(fh, index=False)
+    except (FileExistsError, IsADirectoryError):
+        raise CommandError(
+            f"{out} appeared while predict ran and was left as it is; nothing "
+            "written (--force replaces it)"
+        ) from None
+    print(_unmatched_note(recording, poses, bundle), end="")
     span = (
         f", {poses['stamp'].iloc[-1] - poses['stamp'].iloc[0]:.1f} s"
         if len(poses)
@@ -973,7 +1000,9 @@ def _evaluate(args) -> int:
         raise CommandError(f"--tolerance {args.tolerance:g}: must be >= 0 seconds")
     for option in ("plot", "json"):
         target = getattr(args, option)
-        if target:
+        if target and option == "json":  # not an existing file without --force
+            _output(target, args.force)
+        elif target:
             _writable_folder(Path(target).parent)
     poses = _read_poses(args.poses)
     recording = _read(args.bag) if args.bag else None
@@ -1030,7 +1059,7 @@ def _evaluate(args) -> int:
         _plot(Path(args.plot), poses, odom, window)
         print(f"plot: {args.plot}")
     if args.json:
-        write_text(args.json, json.dumps(result, indent=2) + "\n", overwrite=True)
+        _publish_text(args.json, json.dumps(result, indent=2) + "\n", args.force)
         print(f"json: {args.json}")
     return 0
 
@@ -1041,11 +1070,12 @@ def _info(args) -> int:
 
     from .io._describe import describe_recording, format_description
 
+    if args.json:  # before the work: not an existing file without --force
+        _output(args.json, args.force)
     info = describe_recording(args.path)
     print(format_description(info))
     if args.json:
-        _writable_folder(Path(args.json).parent)
-        write_text(args.json, json.dumps(info, indent=2) + "\n", overwrite=True)
+        _publish_text(args.json, json.dumps(info, indent=2) + "\n", args.force)
     return 0
 
 
