@@ -55,8 +55,8 @@ def small_floor(monkeypatch):
 
 BOMBS = {
     "zeros": (b"\0", "(a gzip bomb|longer than)"),
-    "newlines": (b"\n", "inflates more than 10 times"),
-    "lines": (b"ODOM 0 0 0 0 0 0 1.0 host 1.0\n", "inflates more than 10 times"),
+    "newlines": (b"\n", "inflates more than 1?0+ times"),
+    "lines": (b"ODOM 0 0 0 0 0 0 1.0 host 1.0\n", "inflates more than 1?0+ times"),
 }
 
 

@@ -12,10 +12,11 @@ gzipped file within bounds, so that a small gzip bomb (gigabytes of zeros or
 newlines in a few megabytes) ends in a one-line
 :class:`~seq2seq_pose.ReaderError`, not a ``MemoryError`` or minutes of
 parsing: past ``INFLATE_FLOOR`` inflated bytes, gzip data may inflate at most
-``INFLATE_RATIO`` times the compressed bytes read so far (real logs and runs
-inflate under 5 times; a plain file's size is there to see, so it has no such
-bound), and no line may be longer than ``MAX_LINE`` characters (real laser
-lines have a few thousand).
+``INFLATE_RATIO`` times the compressed bytes read so far, and past
+``EARLY_FLOOR`` at most ``EARLY_RATIO`` times (real logs and runs inflate under
+5 times; a plain file's size is there to see, so it has no such bound), and no
+line may be longer than ``MAX_LINE`` characters (real laser lines have a few
+thousand).
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from ..exceptions import ReaderError
 GZIP_MAGIC = b"\x1f\x8b"
 INFLATE_RATIO = 10  # real CARMEN logs and OptiOdom runs: 3.6 to 4.6
 INFLATE_FLOOR = 8 << 20  # bytes any gzipped file may inflate to
+# Past 1 MiB, 100 times already is a bomb: refused before much parsing.
+EARLY_FLOOR, EARLY_RATIO = 1 << 20, 100
 MAX_LINE = 1 << 20  # characters of one line (a real laser line: a few thousand)
 
 
@@ -106,7 +109,8 @@ def _mib(n: int) -> str:
 class _Bounded(io.RawIOBase):
     """A gzip stream that raises a ReaderError once it has inflated more than
     ``INFLATE_FLOOR`` bytes and more than ``INFLATE_RATIO`` times the gzip
-    bytes read so far (checked as it goes: a bomb fails within the floor)."""
+    bytes read so far, or more than ``EARLY_FLOOR`` bytes and ``EARLY_RATIO``
+    times (checked as it goes: a bomb fails within the first megabytes)."""
 
     def __init__(self, gz: gzip.GzipFile, packed: int):
         self._gz, self._packed, self._read = gz, packed, 0
@@ -117,11 +121,12 @@ class _Bounded(io.RawIOBase):
     def readinto(self, buffer) -> int:
         n = self._gz.readinto(buffer)
         self._read += n
-        if self._read > INFLATE_FLOOR:
+        if self._read > EARLY_FLOOR:
             consumed = min(self._gz.fileobj.tell(), self._packed)
-            if self._read > INFLATE_RATIO * consumed:
+            ratio = INFLATE_RATIO if self._read > INFLATE_FLOOR else EARLY_RATIO
+            if self._read > ratio * consumed:
                 raise ReaderError(
-                    f"the gzip data inflates more than {INFLATE_RATIO} times (to "
+                    f"the gzip data inflates more than {ratio} times (to "
                     f"over {_mib(self._read)} from {consumed} bytes; a gzip "
                     "bomb?); gunzip it and read the plain file if it is real"
                 )
@@ -174,7 +179,7 @@ def read_bytes(path) -> bytes:
     >>> read_bytes(bomb)
     Traceback (most recent call last):
     ...
-    seq2seq_pose.exceptions.ReaderError: the gzip data inflates more than 10 times ...
+    seq2seq_pose.exceptions.ReaderError: the gzip data inflates more than 100 times ...
     """
     try:
         with open_bounded(path) as fh:
