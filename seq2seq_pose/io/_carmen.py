@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -81,10 +82,11 @@ class _Laser:
 
     def __init__(self, name: str):
         self.name = name
-        self.stamps: list[float] = []
-        self.ranges: list[list[float]] = []
-        self.poses: list[list[float]] = []  # robot pose x, y, theta
-        self.odom: list[list[float]] = []  # raw odometry x, y, theta
+        # flat float64 arrays, not lists of Python floats: a third of the memory
+        self.stamps = array("d")
+        self.ranges = array("d")  # n_beams per line
+        self.poses = array("d")  # robot pose x, y, theta
+        self.odom = array("d")  # raw odometry x, y, theta
         self.n_beams: int | None = None
         self.geometry: dict | None = None
         self.changed: list[int] = []  # lines whose geometry differs from the first
@@ -105,7 +107,10 @@ class _Laser:
 
 
 def _floats(tokens, lineno: int, kind: str) -> list[float]:
+    joined = "".join(tokens)  # one check of the line, then float() in C
     try:
+        if "_" not in joined and joined.isascii():
+            return list(map(float, tokens))
         return [parse_float(t) for t in tokens]
     except ValueError:
         bad = next(t for t in tokens if not _is_float(t))
@@ -153,8 +158,8 @@ class _Log:
 
     def __init__(self):
         self.lasers = {k: _Laser(k) for k in ("FLASER", "RLASER", "ROBOTLASER1")}
-        self.odom: list[list[float]] = []  # stamp, x, y, theta, tv, rv
-        self.truepos: list[list[float]] = []  # stamp, x, y, theta
+        self.odom = array("d")  # stamp, x, y, theta, tv, rv per line
+        self.truepos = array("d")  # stamp, x, y, theta per line
         self.params: dict[str, str] = {}
 
     def parse(self, line: str, lineno: int) -> None:
@@ -169,11 +174,11 @@ class _Log:
         elif kind == "ODOM":
             _count(tokens, lineno, kind, 10)
             v = _floats(tokens[1:6] + tokens[7:8], lineno, kind)
-            self.odom.append([_stamp(v[5], lineno, kind), *v[:5]])
+            self.odom.extend([_stamp(v[5], lineno, kind), *v[:5]])
         elif kind == "TRUEPOS":
             _count(tokens, lineno, kind, 10)
             v = _floats(tokens[1:4] + tokens[7:8], lineno, kind)
-            self.truepos.append([_stamp(v[3], lineno, kind), *v[:3]])
+            self.truepos.extend([_stamp(v[3], lineno, kind), *v[:3]])
         elif kind == "PARAM":
             if len(tokens) < 3:
                 raise ReaderError(f"line {lineno}: PARAM line without a value")
@@ -185,9 +190,9 @@ class _Log:
         laser = self.lasers[kind]
         laser.beams(n, lineno)
         v = _floats(tokens[2 : n + 9], lineno, kind)
-        laser.ranges.append(v[:n])
-        laser.poses.append(v[n : n + 3])
-        laser.odom.append(v[n + 3 : n + 6])
+        laser.ranges.extend(v[:n])
+        laser.poses.extend(v[n : n + 3])
+        laser.odom.extend(v[n + 3 : n + 6])
         laser.stamps.append(_stamp(v[n + 6], lineno, kind))
 
     def _robotlaser(self, tokens, lineno) -> None:
@@ -218,9 +223,9 @@ class _Log:
             laser.geometry = geometry
         elif geometry != laser.geometry:
             laser.changed.append(lineno)
-        laser.ranges.append(v)
-        laser.poses.append(tail[3:6])
-        laser.odom.append(tail[3:6])  # ROBOTLASER1 carries the robot pose only
+        laser.ranges.extend(v)
+        laser.poses.extend(tail[3:6])
+        laser.odom.extend(tail[3:6])  # ROBOTLASER1 carries the robot pose only
         laser.stamps.append(stamp)
 
 
@@ -329,7 +334,7 @@ def _recording(log: _Log, laser_poses, fov, range_min, range_max) -> dict:
         stamps, ordered = _file_order(laser.stamps, names[kind])
         check_laser_geometry(geometry, n, names[kind])
         ranges = negative_ranges_to_nan(
-            np.array(laser.ranges).reshape(-1, n), names[kind]
+            np.frombuffer(laser.ranges).reshape(-1, n), names[kind]
         )
         frame = laser_frame(stamps, ranges, geometry)
         frame.attrs["carmen_params"] = dict(log.params)
@@ -337,19 +342,20 @@ def _recording(log: _Log, laser_poses, fov, range_min, range_max) -> dict:
             frame.attrs["stamps"] = "file order"
         recording[names[kind]] = frame
         if laser_poses:
-            recording[f"{names[kind]}_pose"] = pose_frame(stamps, laser.poses)
+            poses = np.frombuffer(laser.poses).reshape(-1, 3)
+            recording[f"{names[kind]}_pose"] = pose_frame(stamps, poses)
     if log.odom:
-        t, x, y, theta, tv, rv = np.array(log.odom).T
+        t, x, y, theta, tv, rv = np.frombuffer(log.odom).reshape(-1, 6).T
         t, _ = _file_order(t, "odom")
         recording["odom"] = planar_odom_frame(t, x, y, theta, vx=tv, wz=rv)
     else:
         front = next((la for la in (flaser, robot, rlaser) if la.stamps), None)
         if front is not None:
-            x, y, theta = np.array(front.odom).T
+            x, y, theta = np.frombuffer(front.odom).reshape(-1, 3).T
             t, _ = _file_order(front.stamps, "odom")
             recording["odom"] = planar_odom_frame(t, x, y, theta)
     if log.truepos:
-        truth = np.array(log.truepos)
+        truth = np.frombuffer(log.truepos).reshape(-1, 4)
         t, _ = _file_order(truth[:, 0], "ground_truth")
         recording["ground_truth"] = pose_frame(t, truth[:, 1:])
     if not recording:
