@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 from hypothesis import HealthCheck, Phase, settings
 
-from seq2seq_pose._validation import range_field
+from seq2seq_pose.recording import range_field
 
 # No test may depend on the machine's speed: the "seq2seq_pose" profile has no
 # deadline (a loaded 2-core CI machine once took 7.3 s for an example that

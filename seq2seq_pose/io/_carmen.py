@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import check_recording
 from .._warnings import warn
 from ..exceptions import DataWarning, ReaderError, RecordingError
+from ..recording import check_recording
 from ._files import file_problem, parse_float, parse_int, text_lines
 from ._frames import (
     check_laser_geometry,

@@ -21,8 +21,8 @@ import pandas as pd
 
 from .._angles import quat_to_yaw
 from .._robot import TICKS_PER_REV
-from .._validation import LASER_ATTRS, check_recording
 from ..exceptions import DataWarning, ReaderError
+from ..recording import LASER_ATTRS, check_recording
 from ._files import file_problem, is_gzip, read_bytes
 from ._frames import (
     check_laser_geometry,

@@ -1,64 +1,39 @@
-"""Dense ground truth from sparse corrected poses and raw odometry."""
+"""Dense ground truth from sparse corrected poses and raw odometry, and the
+corrected poses of a SLAM-corrected CARMEN log at the scans they belong to."""
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import pandas as pd
 
 from .. import geometry
-from .._angles import quat_to_yaw, wrap_angle
-from .._validation import QUAT_FIELDS, STAMP, check_topic_frame, require_columns
-from ..exceptions import RecordingError
+from .._angles import wrap_angle
+from ..exceptions import DataWarning, ReaderError, RecordingError
+from ..recording import STAMP, check_topic_frame, topic_poses, yaw_of
+from ._carmen import read_carmen
 from ._frames import pose_frame
+from ._match import match_scans
 
 
 def _planar(frame, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stamps, ``(n, 2)`` positions and yaw of a pose or odometry frame."""
-    frame = check_topic_frame(frame, name)
-    require_columns(frame, ["x", "y"], name)
-    if "yaw" in frame.columns:
-        yaw = frame["yaw"].to_numpy(np.float64)
-    elif all(q in frame.columns for q in QUAT_FIELDS):
-        yaw = quat_to_yaw(*(frame[q].to_numpy(np.float64) for q in QUAT_FIELDS))
-    else:
-        raise RecordingError(f"{name}: needs a 'yaw' column or qx, qy, qz, qw")
-    xy = frame[["x", "y"]].to_numpy(np.float64)
-    bad = ~(np.isfinite(xy).all(axis=1) & np.isfinite(yaw))
-    if bad.any():
-        raise RecordingError(
-            f"{name}: {int(bad.sum())} non-finite pose(s), first at row "
-            f"{int(np.flatnonzero(bad)[0])}"
-        )
-    return frame[STAMP].to_numpy(np.float64), xy, yaw
+    """Stamps, ``(n, 2)`` positions and yaw (as read, not wrapped) of a pose
+    or odometry frame."""
+    frame = check_topic_frame(frame, name)  # once: it warns about what it fixes
+    poses = topic_poses(frame, name)  # the column and finiteness checks
+    xy = poses[["x", "y"]].to_numpy(np.float64)
+    return poses[STAMP].to_numpy(np.float64), xy, yaw_of(frame)
 
 
 def pose_frame_of(frame, name: str = "poses") -> pd.DataFrame:
     """A frame of planar poses ``stamp, x, y, yaw`` from any pose-like frame.
 
-    Accepts what the toolkit produces and reads: a pose frame (``stamp, x, y,
-    yaw``, e.g. a ground-truth or ``PoseStamped`` topic, ``predict`` output,
-    :func:`read_tum`) or an ``Odometry`` frame (``x, y`` and the quaternion
-    ``qx, qy, qz, qw``, no ``yaw``): yaw comes from the quaternion (eq. 3.1).
-    Other columns are dropped.
-
-    Parameters
-    ----------
-    frame : pandas.DataFrame
-        With ``stamp, x, y`` and ``yaw`` or ``qx, qy, qz, qw``.
-    name : str, default="poses"
-        Used in error messages (the topic or file).
-
-    Returns
-    -------
-    poses : pandas.DataFrame
-        Float64 ``stamp, x, y, yaw`` (yaw in radians, wrapped into (-pi, pi]),
-        stamps strictly increasing (the stamp policy of the data model).
-
-    Raises
-    ------
-    RecordingError
-        No ``stamp``, ``x`` or ``y``; neither ``yaw`` nor a full quaternion;
-        non-finite poses.
+    The name the readers' users know for
+    :func:`seq2seq_pose.recording.topic_poses` (same parameters, same result):
+    a pose frame (``stamp, x, y, yaw``) or an ``Odometry`` frame (``x, y`` and
+    ``qx, qy, qz, qw``; yaw from the quaternion, eq. 3.1), other columns
+    dropped, yaw wrapped into (-pi, pi].
 
     Examples
     --------
@@ -71,8 +46,7 @@ def pose_frame_of(frame, name: str = "poses") -> pd.DataFrame:
     0    0.0  0.0  0.0  0.0000
     1    1.0  1.0  0.0  3.1416
     """
-    stamps, xy, yaw = _planar(frame, name)
-    return pose_frame(stamps, np.column_stack([xy, wrap_angle(yaw)]))
+    return topic_poses(frame, name)
 
 
 def _relative(xy_a, yaw_a, xy_b, yaw_b):
@@ -173,3 +147,61 @@ def anchor_odometry(corrected, odometry, *, stamps=None) -> pd.DataFrame:
     xy[inside] += w[:, None] * err_xy[ks]
     yaw[inside] += w * np.atleast_1d(err_yaw)[ks]
     return pose_frame(t, np.column_stack([xy, wrap_angle(yaw)]))
+
+
+def _read_corrected(path) -> pd.DataFrame:
+    """The laser frame of a corrected log with its poses (``pose_x`` ...)."""
+    with warnings.catch_warnings():
+        # Only the FLASER lines and their poses are used (matched by ranges):
+        # the stamps and ODOM lines of corrected logs are unusable.
+        warnings.simplefilter("ignore", DataWarning)
+        log = read_carmen(path, laser_poses=True)
+    if "scan" not in log or "scan_pose" not in log:
+        raise ReaderError(f"{path}: no FLASER lines (corrected laser poses)")
+    return log["scan"], log["scan_pose"]
+
+
+def anchors_from_corrected(scan: pd.DataFrame, corrected, *, tolerance=0.01):
+    """Corrected poses at the stamps of the scans they were made from.
+
+    Parameters
+    ----------
+    scan : pandas.DataFrame
+        The recording's laser frame.
+    corrected : str or path-like
+        A corrected CARMEN log (``FLASER`` lines with the corrected poses).
+    tolerance : float, default=0.01
+        Passed to :func:`~seq2seq_pose.io.match_scans` (m).
+
+    Returns
+    -------
+    anchors : pandas.DataFrame
+        ``stamp, x, y, yaw``, one row per matched line, sorted by stamp.
+    match : ScanMatch
+        What :func:`~seq2seq_pose.io.match_scans` returned.
+
+    Raises
+    ------
+    ReaderError
+        The log cannot be read, or none of its lines matches a scan.
+    """
+    lines, poses = _read_corrected(corrected)
+    try:
+        match = match_scans(scan, lines, tolerance=tolerance)
+    except ValueError as exc:
+        raise ReaderError(f"{corrected}: {exc}") from None
+    if match.n_matched == 0:
+        raise ReaderError(
+            f"{corrected}: none of its {match.n_corrected} corrected laser lines "
+            f"matches a scan of the recording (no scan has the same ranges within "
+            f"{tolerance} m): a log of another run?"
+        )
+    ok = match.matched
+    anchors = pd.DataFrame(
+        {
+            "stamp": scan["stamp"].to_numpy()[match.rows[ok]],
+            **{c: poses[c].to_numpy()[ok] for c in ("x", "y", "yaw")},
+        }
+    ).sort_values("stamp", kind="stable", ignore_index=True)
+    anchors = anchors.loc[~anchors["stamp"].duplicated()].reset_index(drop=True)
+    return anchors, match
