@@ -155,3 +155,31 @@ def test_poses_with_digit_separators(tmp_path, capsys):
     truth.write_text("stamp,x,y,yaw\n0.0,0.05,0,0\n1.0,1.0,0,0\n2.0,2.0,0,0\n")
     assert cli.main(["evaluate", "--poses", str(poses), "--ground-truth", str(truth)])
     assert "p.csv: line 2, column 'x': '0_5' is not a number" in one_line_error(capsys)
+
+
+def test_two_predicts_to_one_new_path_one_wins(fitted, tmp_path):
+    # whatever the interleaving, exactly one publishes: the other finds the
+    # file at its start check or when it publishes (os.link), and exits 1
+    import subprocess
+    import sys
+
+    bag, model = fitted
+    out = tmp_path / "poses.csv"
+    args = ["predict", "--bag", str(bag), "--model", str(model), "--out", str(out)]
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "seq2seq_pose.cli", *args, "--quiet"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        for _ in range(2)
+    ]
+    results = [(p.wait(), p.stderr.read()) for p in procs]
+    assert sorted(code for code, _ in results) == [0, 1], results
+    loser = next(err for code, err in results if code == 1)
+    assert "Traceback" not in loser
+    assert "exists already" in loser or "appeared while" in loser
+    assert [p.name for p in tmp_path.iterdir()] == ["poses.csv"]
