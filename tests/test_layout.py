@@ -120,6 +120,7 @@ LAYERS = (
         "_warnings",
         "_atomic",
         "_compat",
+        "_plain",
     },
     {"preprocessing", "odometry", "nn", "filters", "io", "datasets", "metrics"},
     {"scan_matching", "motion", "localization"},
