@@ -12,6 +12,7 @@ line on stderr and a non-zero exit status; ``--debug`` shows the traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
@@ -70,6 +71,7 @@ def _info_parser(sub) -> None:
     )
     info.add_argument("path", help="bag, ROS 2 bag folder, CARMEN log, CSV folder")
     info.add_argument("--json", help="also write the description as JSON here")
+    info.add_argument("--force", action="store_true", help="replace an existing --json")
     info.set_defaults(command_function=_info)
 
 
@@ -167,6 +169,9 @@ def _evaluate_parser(sub) -> None:
     evaluate.add_argument("--align", action="store_true", help="SE(2)-align before ATE")
     evaluate.add_argument("--plot", help="write an aligned trajectory plot (.png)")
     evaluate.add_argument("--json", help="write the result as JSON")
+    evaluate.add_argument(
+        "--force", action="store_true", help="replace an existing --json file"
+    )
     evaluate.set_defaults(command_function=_evaluate)
 
 
@@ -329,12 +334,27 @@ def _demo(args) -> int:
 def _info(args) -> int:
     from .io import describe_recording, format_description, write_json
 
+    if args.json:  # before the work: not an existing file without --force
+        _output(args.json, args.force)
     info = describe_recording(args.path)
     print(format_description(info))
     if args.json:
-        _writable_folder(Path(args.json).parent)
-        write_json(args.json, info, overwrite=True)
+        with _published(args.json):
+            write_json(args.json, info, overwrite=args.force)
     return 0
+
+
+@contextlib.contextmanager
+def _published(path):
+    """Around a write without ``--force``: a file that appeared at ``path``
+    while the command ran is kept, and the command fails in one line."""
+    try:
+        yield
+    except (FileExistsError, IsADirectoryError):
+        raise CommandError(
+            f"{path} appeared while this ran and was left as it is; nothing "
+            "written (--force replaces it)"
+        ) from None
 
 
 # ------------------------------------------------------------------ fit
@@ -503,8 +523,11 @@ def _predict(args) -> int:
         recording = {k: recording[k] for k in keep}
     recording, _ = _window(recording, args, args.bag)
     poses = _predicted(bundle["model"], recording, args)
-    # --force was checked before the work (_output): replace what is there.
-    write_poses(out, poses, args.format, overwrite=True)
+    # Without --force the file is published exclusively: one that appeared
+    # while this ran (another program, a second predict) is kept, exit 1.
+    with _published(out):
+        write_poses(out, poses, args.format, overwrite=args.force)
+    print(_unmatched_note(recording, poses, bundle), end="")
     span = (
         f", {poses['stamp'].iloc[-1] - poses['stamp'].iloc[0]:.1f} s"
         if len(poses)
@@ -512,6 +535,36 @@ def _predict(args) -> int:
     )
     print(f"poses: {out} ({len(poses)} poses{span}, {args.format})")
     return 0
+
+
+def _unmatched_note(recording: dict, poses, bundle) -> str:
+    """A line on the reference laser's messages that got no pose (those the
+    synchronization drops at the edges: stamped after the last, or before the
+    first, message of another input topic), or ``""``."""
+    stamps = poses["stamp"].to_numpy() if len(poses) else np.empty(0)
+    lasers = [k for k, f in recording.items() if "range_0000" in f.columns]
+    inputs = [k for k in (bundle.get("inputs") or recording) if k in recording]
+    for key in lasers:
+        laser = recording[key]["stamp"].to_numpy()
+        missing = laser[~np.isin(laser, stamps)]
+        if not 0 < 2 * missing.size < laser.size:  # not the reference laser
+            continue
+        reasons = []
+        for other in inputs:
+            t = recording[other]["stamp"].to_numpy()
+            if other == key or not len(t):
+                continue
+            after, before = int(np.sum(missing > t[-1])), int(np.sum(missing < t[0]))
+            if after:
+                reasons.append(f"{after} after the last {other!r} message")
+            if before:
+                reasons.append(f"{before} before the first {other!r} message")
+        why = f" (stamped {', '.join(reasons)})" if reasons else ""
+        return (
+            f"note: {missing.size} of {laser.size} {key!r} messages got no pose"
+            f"{why}: no motion to interpolate there\n"
+        )
+    return ""
 
 
 def _predicted(model, recording: dict, args):
@@ -550,7 +603,8 @@ def _evaluate(args) -> int:
     if args.json:
         from .io import write_json
 
-        write_json(args.json, result, overwrite=True)
+        with _published(args.json):
+            write_json(args.json, result, overwrite=args.force)
         print(f"json: {args.json}")
     return 0
 
@@ -564,7 +618,9 @@ def _check_evaluate_args(args) -> None:
         raise CommandError(f"--tolerance {args.tolerance:g}: must be >= 0 seconds")
     for option in ("plot", "json"):
         target = getattr(args, option)
-        if target:
+        if target and option == "json":  # not an existing file without --force
+            _output(target, args.force)
+        elif target:
             _writable_folder(Path(target).parent)
 
 

@@ -10,6 +10,7 @@ type is recognised from the columns and mapped to the same frames as
 
 from __future__ import annotations
 
+import io
 import os
 import warnings
 from collections.abc import Mapping
@@ -22,10 +23,13 @@ from .._angles import quat_to_yaw
 from .._robot import TICKS_PER_REV
 from ..exceptions import DataWarning, ReaderError
 from ..recording import LASER_ATTRS, check_recording
-from ._files import file_problem
+from ._files import file_problem, is_gzip, read_bytes
 from ._frames import (
+    check_laser_geometry,
+    check_unit_quaternions,
     encoder_frame,
     laser_frame,
+    negative_ranges_to_nan,
     odom_frame,
     pose_frame,
     reader_error,
@@ -127,8 +131,13 @@ def _read_one(path: Path, ticks_per_rev) -> pd.DataFrame:
         raise ReaderError(problem)
     if path.stat().st_size == 0:
         raise ReaderError("the file is empty")
+    data = read_bytes(path) if is_gzip(path) else None  # a bomb: ReaderError
+
+    def source():  # read twice below: the header, then the whole table
+        return path if data is None else io.BytesIO(data)
+
     try:
-        header = pd.read_csv(path, nrows=0).columns
+        header = pd.read_csv(source(), nrows=0).columns
     except Exception as exc:
         raise ReaderError(f"not a CSV export ({exc})") from exc
     if STAMP_COLUMN not in header:
@@ -150,7 +159,11 @@ def _read_one(path: Path, ticks_per_rev) -> pd.DataFrame:
         with warnings.catch_warnings():
             warnings.simplefilter("error", pd.errors.ParserWarning)
             table = pd.read_csv(
-                path, index_col=False, engine="c", keep_default_na=False, na_values=_NAN
+                source(),
+                index_col=False,
+                engine="c",
+                keep_default_na=False,
+                na_values=_NAN,
             )
     except Exception as exc:  # a row with too many fields, bad quoting ...
         raise ReaderError(f"malformed CSV ({exc})".strip()) from exc
@@ -160,7 +173,7 @@ def _read_one(path: Path, ticks_per_rev) -> pd.DataFrame:
     values = _numeric(table, fields)
     if layout == "laser":
         _check_geometry(path, values[:, :4])
-    return _frame(layout, stamps, values, ticks_per_rev)
+    return _frame(layout, stamps, values, ticks_per_rev, str(path))
 
 
 def _numeric(table: pd.DataFrame, fields: list[str]) -> np.ndarray:
@@ -201,13 +214,18 @@ def _check_geometry(path: Path, geometry: np.ndarray) -> None:
         )
 
 
-def _frame(layout, stamps, values, ticks_per_rev) -> pd.DataFrame:
+def _frame(layout, stamps, values, ticks_per_rev, name) -> pd.DataFrame:
+    # The error and warning messages are prefixed with the file and topic.
     if layout == "laser":
         geometry = dict(zip(LASER_ATTRS, values[0, :4]))
-        return laser_frame(stamps, values[:, 4:], geometry)
+        check_laser_geometry(geometry, values.shape[1] - 4, None)
+        ranges = negative_ranges_to_nan(values[:, 4:], None, name)
+        return laser_frame(stamps, ranges, geometry)
     if layout == "odom":
+        check_unit_quaternions(values[:, 2:6], None)
         return odom_frame(stamps, values)
     if layout == "pose":
+        check_unit_quaternions(values[:, 2:6], None)
         yaw = quat_to_yaw(*values[:, 2:6].T)
         return pose_frame(stamps, np.column_stack([values[:, :2], yaw]))
     if values.shape[1] != 4:

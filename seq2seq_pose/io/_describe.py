@@ -13,8 +13,9 @@ import numpy as np
 
 from ..exceptions import DataWarning, ReaderError
 from ..recording import is_laser_frame, laser_geometry
-from ._carmen import ORDER_STEP, _open_text
+from ._carmen import ORDER_STEP
 from ._dispatch import _reader, read_recording
+from ._files import file_problem, text_lines
 from ._frames import reader_error, topic_key
 
 
@@ -52,11 +53,10 @@ def _file_order(frame) -> bool:
 
 def _carmen_kinds(path: Path) -> Counter:
     kinds: Counter = Counter()
-    with _open_text(path) as text:
-        for line in text:
-            word = line.split(maxsplit=1)[:1]
-            if word and not word[0].startswith("#"):
-                kinds[word[0]] += 1
+    for _, line in text_lines(path):  # read_carmen has read it within bounds
+        word = line.split(maxsplit=1)[:1]
+        if word and not word[0].startswith("#"):
+            kinds[word[0]] += 1
     return kinds
 
 
@@ -95,7 +95,8 @@ def describe_recording(path) -> dict:
     info : dict
         ``path``, ``format``, ``start``, ``end``, ``duration`` (s) and
         ``topics``: one dict per topic (bags: every topic, read or not, with
-        its message ``type``; CARMEN logs: the frames read, with the count of
+        its message ``type`` and, if not read, ``not_read``: ``"no messages"``
+        or ``"unsupported type"``; CARMEN logs: the frames read, with the count of
         each message type in ``messages_by_type``) with ``key`` (the frame
         name in the recording, ``None`` if not read), ``messages``,
         ``rate_hz``, ``start``, ``end`` and, for lasers, ``laser`` (``beams``,
@@ -117,8 +118,9 @@ def describe_recording(path) -> dict:
     361
     """
     path = Path(os.fspath(path))
-    if not path.exists():
-        raise reader_error(path, "no such file or folder")
+    problem = file_problem(path, folder_ok=True)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        raise reader_error(path, problem)
     reader = _reader(path)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DataWarning)
@@ -127,12 +129,18 @@ def describe_recording(path) -> dict:
     topics = []
     name = reader.__name__
     if name == "read_bag":
+        from ._bag import _reader_class
+
         info["format"] = (
             "ROS 2 bag" if path.is_dir() or path.suffix != ".bag" else ("ROS 1 bag")
         )
         for topic, (msgtype, count) in sorted(_bag_topics(path).items()):
             key = topic_key(topic)
             entry = {"topic": topic, "type": msgtype, "messages": count, "key": None}
+            if key not in recording:  # say why: an empty topic is no unknown type
+                entry["not_read"] = (
+                    "no messages" if _reader_class(msgtype) else "unsupported type"
+                )
             if key in recording:
                 entry.update(_frame_entry(key, recording[key]))
                 entry["messages"] = count
@@ -172,7 +180,8 @@ def format_description(info: dict) -> str:
         rate = t.get("rate_hz")
         rate_text = f", {rate:.2f} Hz" if rate else ""
         key = t.get("key")
-        read = f" -> frame '{key}'" if key else "  [not read: unsupported type]"
+        why = t.get("not_read", "unsupported type")
+        read = f" -> frame '{key}'" if key else f"  [not read: {why}]"
         if key is not None and key == t["topic"]:
             read = ""
         count = int(t["messages"])

@@ -13,6 +13,7 @@ import pandas as pd
 from .._atomic import atomic_write
 from ..exceptions import ReaderError, RecordingError, Seq2SeqPoseError
 from ..recording import STAMP, poses_at, topic_poses
+from ._files import file_problem, parse_float
 from ._frames import topic_key
 from ._selection import laser_keys, scan_span
 
@@ -35,17 +36,38 @@ def pose_file_kind(path) -> str:
     return "tum"
 
 
+def _strict_numbers(frame: pd.DataFrame, path, lines: np.ndarray) -> None:
+    """Refuse a text cell that is no number as a data file writes one
+    (``float`` reads ``0_4`` as 4.0, :func:`parse_float` does not)."""
+    for column in frame.columns:
+        if frame[column].dtype.kind in "biuf":
+            continue
+        for row, cell in enumerate(frame[column].tolist()):
+            if isinstance(cell, str):
+                try:
+                    parse_float(cell.strip())
+                except ValueError:
+                    raise ReaderError(
+                        f"{path}: line {int(lines[row])}, column {column!r}: "
+                        f"{cell!r} is not a number"
+                    ) from None
+
+
 def _read_pose_csv(path: Path) -> pd.DataFrame:
     try:
-        frame = pd.read_csv(path)
+        frame = pd.read_csv(path, skip_blank_lines=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeError) as exc:
         raise ReaderError(f"{path}: not a CSV of poses ({exc})") from None
+    lines = np.arange(len(frame)) + 2  # the header is line 1
+    blank = frame.isna().all(axis=1).to_numpy()
+    frame, lines = frame.loc[~blank].reset_index(drop=True), lines[~blank]
     frame = frame.rename(columns=lambda c: str(c).strip().lstrip("#").strip())
     if STAMP not in frame.columns:
         for alias in ("timestamp", "time", "t", "%time"):
             if alias in frame.columns:
                 frame = frame.rename(columns={alias: STAMP})
                 break
+    _strict_numbers(frame, path, lines)
     try:
         return topic_poses(frame, str(path))
     except Seq2SeqPoseError as exc:
@@ -62,8 +84,10 @@ def read_poses(path, what: str = "poses") -> pd.DataFrame:
     Raises
     ------
     ReaderError
-        No such file, a KITTI or other file that has no stamps, or a file
-        that is no table of poses.
+        No such file, one that is no regular file (a FIFO, a folder, a device,
+        a symlink loop: each named, never opened, so never blocking), a KITTI
+        or other file that has no stamps, a file that is no table of poses, or
+        a cell that is no number (``0_4`` included: the file, line and column).
 
     Examples
     --------
@@ -77,8 +101,13 @@ def read_poses(path, what: str = "poses") -> pd.DataFrame:
     from ._tum import read_tum
 
     path = Path(path)
-    if not path.is_file():
-        raise ReaderError(f"{path}: no such {what} file")
+    problem = file_problem(path)
+    if problem is not None:  # missing, a FIFO, a device, a symlink loop
+        if problem == "no such file":
+            problem = f"no such {what} file"
+        else:
+            problem += f" (the {what} must be a CSV or TUM file)"
+        raise ReaderError(f"{path}: {problem}")
     kind = pose_file_kind(path)
     if kind == "csv":
         return _read_pose_csv(path)
@@ -142,7 +171,7 @@ def load_ground_truth(spec: str, recording: dict | None = None, bag=None) -> tup
     ('1 ground-truth poses from topic truth', 'truth')
     """
     path = Path(spec)
-    if path.exists():
+    if path.exists() or path.is_symlink():  # a symlink loop: read_poses names it
         kind = pose_file_kind(path)
         if kind == "carmen":
             return _corrected_log(path, recording, bag)
