@@ -1,22 +1,23 @@
 """StreamingPoseEstimator: a fitted PoseModel fed one message at a time (online use).
 
 A ROS node receives one message per callback, topic by topic. The estimator
-keeps the latest message of every input topic; each message of the reference
-topic is synchronized with them (``SyncTopics(method="previous")``: the last
-message at or before its stamp, the causal rule), passed through the row-wise
-preprocessing steps of both pipelines, and the networks predict that row only:
+keeps the last messages of every input topic; each message of the reference
+topic is synchronized with them by the model's own ``SyncTopics`` rule (for
+``method="previous"`` at once, for the others once a message at or after its
+stamp has come), and the synchronized row goes to one of two row consumers:
 
-- the LSTM from the last ``window`` feature rows (a ring buffer),
-- the seq2seq translator from the row itself,
-- then the causal :class:`~seq2seq_pose.MedianSlopeFilter` of each pipeline
-  filters a ring buffer of the last ``median_window + slope_window`` raw
-  predictions, and the last filtered row is the pose.
+- a model that integrates motion (``make_model(preset="best")``, a
+  :class:`~seq2seq_pose.localization.PoseTracker`): its online form
+  ``PoseTracker.stream`` gets the row's scan and odometry pose;
+- the thesis networks: the row-wise preprocessing steps of both pipelines,
+  then the LSTM from the last ``window`` feature rows (a ring buffer), the
+  seq2seq translator from the row itself, and the causal
+  :class:`~seq2seq_pose.MedianSlopeFilter` of each pipeline on a ring buffer
+  of the last ``median_window + slope_window`` raw predictions.
 
-Those are exactly the rows the offline causal result of that row depends on,
-and until the buffers are full they hold every row since the start, padded
-as offline; so every emitted pose equals ``PoseModel.predict`` on the whole
-recording (up to float rounding), and memory is bounded by ``history`` rows,
-never by the length of the run.
+Those are exactly the rows the offline result of that row depends on, so
+every emitted pose equals ``PoseModel.predict`` on the whole recording (up to
+float rounding), and memory is bounded, never by the length of the run.
 """
 
 from __future__ import annotations
@@ -25,19 +26,22 @@ import warnings
 from collections import deque
 from collections.abc import Mapping
 from numbers import Integral
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
 from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
-from ._angles import wrap_angle, yaw_from_network
+from ._angles import angle_difference, wrap_angle, yaw_from_network
 from ._relative import OdometryRelative
 from ._structure import row_context
-from ._validation import LASER_ATTRS, finite_float
+from ._validation import LASER_ATTRS, QUAT_FIELDS, finite_float
 from ._warnings import external_stacklevel
 from .exceptions import ConfigError, DataWarning, RecordingError
 from .filters._median_slope import MedianSlopeFilter, median_slope_filter
+from .preprocessing._sync import _field_kinds, _lerp, _nlerp, match_stamps
+from .scan_matching import _beams, odometry_poses
 
 
 def _split(estimator) -> tuple[Pipeline | None, object]:
@@ -327,33 +331,176 @@ class _Branch:
         self.raw.clear()
 
 
+class StreamedPose(NamedTuple):
+    """One pose of a stream (:meth:`StreamingPoseEstimator.update`).
+
+    ``stamp`` (s), ``x``, ``y`` (m) and ``yaw`` (rad) in the frame of the
+    training targets; ``covariance``: the (3, 3) covariance of ``x, y, yaw``
+    where the model gives one, else None; ``odometry``: the odometry pose
+    ``x, y, yaw`` of the same row, as synchronized (what a ``map -> odom``
+    transform is computed from), or None when the model reads no odometry.
+    """
+
+    stamp: float
+    x: float
+    y: float
+    yaw: float
+    covariance: np.ndarray | None = None
+    odometry: np.ndarray | None = None
+
+
+class _TrackerBranch:
+    """A model that integrates motion (``PoseTracker``) run row by row.
+
+    Its own online form (``PoseTracker.stream``) does the work; this reads
+    the row's scan ranges and odometry pose as the offline ``predict`` reads
+    them from the synchronized frame.
+    """
+
+    name = "pose_"
+    required = 1
+
+    def __init__(self, tracker, columns):
+        self.tracker = tracker
+        self.odometry = tracker.odometry
+        scan = getattr(getattr(tracker, "matcher_", None), "scan_", None)
+        position = {str(c): i for i, c in enumerate(columns)}
+        beams = [] if scan is None else _beams(columns, scan)
+        self.ranges = np.asarray([position[str(c)] for c in beams], dtype=np.intp)
+        self.stream = None
+        self.start = None
+
+    def step(self, row: pd.DataFrame, values: np.ndarray):
+        odometry = odometry_poses(row, self.odometry)[0]
+        if self.stream is None:
+            # No start pose: the first row's odometry pose, as predict(start=None).
+            start = odometry if self.start is None else self.start
+            self.stream = self.tracker.stream(start)
+        pose = np.asarray(self.stream.update(values[self.ranges], odometry), float)
+        covariance = getattr(self.stream, "covariance", None)
+        if covariance is not None:
+            covariance = np.array(covariance, dtype=np.float64).reshape(3, 3)
+        return pose.reshape(3), covariance, odometry
+
+    def reset(self) -> None:
+        self.stream = None  # a new stream, from the start pose, at the next row
+
+    @property
+    def n_buffered(self) -> int:
+        return 0 if self.stream is None else 1
+
+
+def _odometry_topic(sync) -> str | None:
+    """The one input topic that is a pose (``x, y`` and a yaw or quaternion)."""
+    found = [
+        t
+        for t in sync.topics_
+        if t not in sync.laser_topics_
+        and {"x", "y"} <= set(sync.fields_[t])
+        and ("yaw" in sync.fields_[t] or set(QUAT_FIELDS) <= set(sync.fields_[t]))
+    ]
+    return found[0] if len(found) == 1 else None
+
+
+class _Gather:
+    """The values ``SyncTopics`` gives a non-reference topic at one stamp.
+
+    The same rules and arithmetic as offline (``_field_kinds``, ``_lerp``,
+    ``_nlerp``), on the two bracketing messages instead of whole columns.
+    """
+
+    def __init__(self, topic: str, fields, method: str):
+        fields = list(fields)
+        kinds = _field_kinds(
+            pd.DataFrame(columns=fields, dtype=np.float64), fields, method, False
+        )
+        self.topic, self.linear = topic, method == "linear"
+
+        def where(kind):
+            return np.asarray(
+                [i for i, k in enumerate(kinds) if k == kind], dtype=np.intp
+            )
+
+        self.lerp, self.angle, self.nearest = (
+            where("lerp"),
+            where("angle"),
+            where("nearest"),
+        )
+        self.quat = np.asarray(
+            [fields.index(q) for q in QUAT_FIELDS] if "quat" in kinds else [],
+            dtype=np.intp,
+        )
+
+    def __call__(self, v0: np.ndarray, v1: np.ndarray, weight: float) -> np.ndarray:
+        if not self.linear:
+            return v0
+        out = np.empty_like(v0)
+        w = np.full(len(self.lerp), weight)
+        out[self.lerp] = _lerp(v0[self.lerp], v1[self.lerp], w)
+        a0 = v0[self.angle]
+        out[self.angle] = wrap_angle(a0 + weight * angle_difference(v1[self.angle], a0))
+        out[self.nearest] = (v0 if weight <= 0.5 else v1)[self.nearest]
+        if self.quat.size:
+            q = np.stack([v0[self.quat], v1[self.quat]])
+            if not q.any(axis=1).all():
+                raise RecordingError(
+                    f"StreamingPoseEstimator: topic {self.topic!r} has an all-zero "
+                    "quaternion (qx = qy = qz = qw = 0, no orientation) to interpolate"
+                )
+            out[self.quat] = _nlerp(
+                q, np.array([0]), np.array([1]), np.array([weight])
+            )[0]
+        return out
+
+
+# Messages kept per non-reference topic to synchronize with (the reference
+# messages may come late), and reference messages waiting for a later one.
+HISTORY = 256
+MAX_PENDING = 100
+
+
 class StreamingPoseEstimator:
     """Run a fitted :class:`~seq2seq_pose.PoseModel` online, message by message.
 
-    Call :meth:`push` from each topic's callback (as a ROS subscriber would).
-    A message of the reference topic (``model.sync_.reference``) is
-    synchronized with the latest message of every other input topic at or
-    before its stamp, and its pose is returned; messages of the other topics
-    are only stored. Each pose equals the one ``model.predict`` gives for that
-    row on the whole recording (up to float rounding), from the first row on:
-    the filters pad the start of a run as offline.
+    The one streaming entry point of both kinds of model: the thesis networks
+    and the recommended :class:`~seq2seq_pose.localization.PoseTracker` of
+    ``make_model(preset="best")``. Call :meth:`update` (or :meth:`push`)
+    from each topic's callback, as a ROS subscriber would. A message of the
+    reference topic (``model.sync_.reference``) is synchronized with the other
+    input topics as the model's :class:`~seq2seq_pose.SyncTopics` does
+    offline, and its pose is returned; messages of the other topics are
+    stored. Each pose equals the one ``model.predict`` gives for that row of
+    the whole recording (up to float rounding), from the first row on.
+
+    With ``method="previous"`` (the causal rule) a reference message gets its
+    pose at once. With ``"linear"`` (the recommended model), ``"next"`` or
+    ``"nearest"``, which need the first message of every other topic at or
+    after the reference stamp, it waits for it: a bounded wait of about one
+    message period of the slowest other topic, after which that message
+    releases the pose (or several).
 
     Parameters
     ----------
     model : PoseModel
-        Fitted, with ``sync=SyncTopics(method="previous")`` (the other methods
-        need messages after the reference stamp) and every
-        :class:`~seq2seq_pose.MedianSlopeFilter` in its pipelines at
-        ``causal=True`` (a centred filter needs later rows), as the final step
-        of its pipeline; the steps before it must be row-wise (those of
-        :mod:`seq2seq_pose.pipelines` are). A pipeline may be wrapped in
-        :class:`~seq2seq_pose.OdometryRelative` (the row's odometry is added
-        back), and a model with one ``pose`` estimator streams as one
-        pipeline. Anything else is a :class:`~seq2seq_pose.ConfigError`.
+        Fitted. Either a model that integrates motion (``pose`` a
+        :class:`~seq2seq_pose.localization.PoseTracker`, streamed through
+        its ``stream``), or networks whose every
+        :class:`~seq2seq_pose.MedianSlopeFilter` is ``causal=True`` (a centred
+        filter needs later rows) and the final step of its pipeline, the
+        steps before it row-wise (those of :mod:`seq2seq_pose.pipelines`
+        are). A pipeline may be wrapped in
+        :class:`~seq2seq_pose.OdometryRelative`. Anything else is a
+        :class:`~seq2seq_pose.ConfigError`.
     history : int or None, default=None
-        Length in synchronized rows of the ring buffers; None is the least
-        that keeps the output equal to the offline one (``history_min_``,
-        90 rows for the thesis filters). Smaller is a ConfigError.
+        Length in synchronized rows of the networks' ring buffers; None is
+        the least that keeps the output equal to the offline one
+        (``history_min_``, 90 rows for the thesis filters). Smaller is a
+        ConfigError.
+    start : array-like of shape (3,) or None, default=None
+        For a model that integrates motion: the pose ``x, y, yaw`` (m, rad)
+        of the first row, in the frame of the training targets; None is the
+        odometry pose of the first row (the poses are then in the
+        odometry's frame). A model of absolute poses refuses it.
 
     Attributes
     ----------
@@ -363,13 +510,16 @@ class StreamingPoseEstimator:
         The input topics, in the order of the synchronized columns.
     fields_ : dict of str to tuple of str
         Fields expected in each topic's messages.
+    odometry_ : str or None
+        The odometry topic (whose pose ``StreamedPose.odometry`` gives).
     history_min_ : int
         The least ``history`` equal to the offline result.
     n_poses_ : int
         Poses returned since the start or :meth:`reset`.
     n_skipped_ : dict of str to int
-        Reference messages skipped because that topic had no message yet (or,
-        with the sync ``tolerance``, none recent enough).
+        Reference messages skipped because that topic had no message to
+        synchronize with (none before, or with the sync ``tolerance`` none
+        close enough), or because more than ``MAX_PENDING`` waited for it.
     n_dropped_ : dict of str to int
         Messages dropped for a stamp not after the last one of their topic
         (each drop raises a :class:`~seq2seq_pose.DataWarning`).
@@ -404,11 +554,30 @@ class StreamingPoseEstimator:
     [0.0, 1.0]
     >>> stream.n_poses_, stream.n_buffered
     (3, 3)
+
+    The recommended model waits for the odometry after each scan:
+
+    >>> from seq2seq_pose import make_model
+    >>> from seq2seq_pose.datasets import make_monarch_run
+    >>> run = make_monarch_run(duration=20.0, random_state=0)
+    >>> best = make_model(run, preset="best").set_params(
+    ...     pose__candidates=["odometry"]).fit(run)
+    >>> stream = StreamingPoseEstimator(best, start=(0.0, 0.0, 0.0))
+    >>> scan = run[stream.reference_].iloc[1]
+    >>> stream.update(stream.reference_, scan["stamp"], {**scan, **run[
+    ...     stream.reference_].attrs})
+    []
+    >>> odom = run["odom"]
+    >>> later = odom[odom["stamp"] >= scan["stamp"]].iloc[0]
+    >>> [p.stamp for p in stream.update("odom", later["stamp"], later)] == [
+    ...     scan["stamp"]]
+    True
     """
 
-    def __init__(self, model, history=None):
+    def __init__(self, model, history=None, start=None):
         self.model = model
         self.history = history
+        self.start = start
         self._setup()
 
     # -- configuration --------------------------------------------------------
@@ -417,23 +586,34 @@ class StreamingPoseEstimator:
         check_is_fitted(model, ["sync_"])
         estimators = model.estimators_
         sync = model.sync_
-        if sync.method != "previous":
-            raise ConfigError(
-                f"StreamingPoseEstimator needs a model synchronized with "
-                f"SyncTopics(method='previous'), the causal rule; this one uses "
-                f"method={sync.method!r}, which needs messages after the "
-                "reference stamp. Refit with sync=SyncTopics(method='previous')"
-            )
-        for name, estimator in estimators.items():
-            self._check_filters(name, estimator)
         history = self.history
         if history is not None and (
             isinstance(history, bool) or not isinstance(history, Integral)
         ):
             raise ConfigError(f"history must be an int or None, got {history!r}")
-        self._branches = [
-            _Branch(name, estimator, history) for name, estimator in estimators.items()
-        ]
+        self._columns = sync.columns_
+        pose = estimators.get("pose_")
+        if getattr(pose, "predicts_from_start", False):
+            self._branches = [_TrackerBranch(pose, self._columns)]
+            self._tracker = self._branches[0]
+            self.odometry_ = pose.odometry
+        else:
+            if self.start is not None:
+                raise ConfigError(
+                    "StreamingPoseEstimator: start= is for models that integrate "
+                    "motion from a start pose (make_model(preset='best')); this "
+                    "model predicts absolute poses"
+                )
+            for name, estimator in estimators.items():
+                self._check_filters(name, estimator)
+            self._branches = [
+                _Branch(name, estimator, history)
+                for name, estimator in estimators.items()
+            ]
+            for branch in self._branches:
+                branch.compile(self._columns)
+            self._tracker = None
+            self.odometry_ = _odometry_topic(sync)
         self.history_min_ = max(b.required for b in self._branches)
         if history is not None and history < self.history_min_:
             raise ConfigError(
@@ -444,12 +624,16 @@ class StreamingPoseEstimator:
         self.reference_ = sync.reference
         self.topics_ = tuple(sync.topics_)
         self.fields_ = {t: tuple(sync.fields_[t]) for t in self.topics_}
-        self._columns = sync.columns_
-        for branch in self._branches:
-            branch.compile(self._columns)
         self._laser = set(sync.laser_topics_)
         self._tolerance = sync.tolerance
-        self.reset()
+        self._method = sync.method
+        self._waits = sync.method != "previous"
+        self._gather = {
+            t: _Gather(t, self.fields_[t], sync.method)
+            for t in self.topics_
+            if t != self.reference_
+        }
+        self.reset(self.start)
 
     @staticmethod
     def _check_filters(name: str, estimator) -> None:
@@ -470,16 +654,36 @@ class StreamingPoseEstimator:
                     "filter can be run on a ring buffer of predictions"
                 )
 
-    def reset(self):
+    def reset(self, start=None):
         """Forget every message and buffered row (a new run starts).
+
+        Parameters
+        ----------
+        start : array-like of shape (3,) or None, default=None
+            For a model that integrates motion: the pose of the next row
+            (e.g. a ROS ``/initialpose``); None keeps the current start.
 
         Returns
         -------
         self : StreamingPoseEstimator
         """
-        self._latest = {}  # topic -> (stamp, values)
+        if start is not None:
+            start = finite_pose(start)
+            if self._tracker is None:
+                raise ConfigError(
+                    "StreamingPoseEstimator.reset: start= is for models that "
+                    "integrate motion from a start pose; this model predicts "
+                    "absolute poses"
+                )
+            self._tracker.start = start
+        self._latest = {}  # topic -> (stamp, values): the last message of each
+        # non-reference topic -> (stamps, values) of its last HISTORY messages
+        self._history = {
+            t: (deque(maxlen=HISTORY), deque(maxlen=HISTORY)) for t in self._gather
+        }
+        self._pending: deque = deque()  # reference (stamp, values) waiting
         self._geometry = {}  # laser topic -> geometry dict
-        for branch in getattr(self, "_branches", ()):
+        for branch in self._branches:
             branch.reset()
         self.n_poses_ = 0
         self.n_data_warnings_ = 0
@@ -490,7 +694,14 @@ class StreamingPoseEstimator:
     @property
     def n_buffered(self) -> int:
         """Synchronized rows held now by the largest ring buffer."""
+        if self._tracker is not None:
+            return self._tracker.n_buffered
         return max(max(len(b.features), len(b.raw)) for b in self._branches)
+
+    @property
+    def n_pending(self) -> int:
+        """Reference messages waiting for a later message of another topic."""
+        return len(self._pending)
 
     # -- messages -------------------------------------------------------------
     def _values(self, topic: str, fields) -> np.ndarray:
@@ -529,7 +740,29 @@ class StreamingPoseEstimator:
         return array
 
     def push(self, topic, stamp, fields):
-        """Store one message; for a reference message, return its pose.
+        """Store one message; return the pose it releases, if any.
+
+        The same as :meth:`update`, for one pose: with ``method="previous"``
+        a reference message releases its own pose at once. With a method
+        that waits, a message of another topic may release several; this
+        returns the last of them (:meth:`update` returns them all).
+
+        Parameters
+        ----------
+        topic, stamp, fields
+            As :meth:`update`.
+
+        Returns
+        -------
+        pose : tuple of float or None
+            ``(stamp, x, y, yaw)`` (metres, radians); None when the message
+            released no pose.
+        """
+        poses = self.update(topic, stamp, fields)
+        return tuple(poses[-1][:4]) if poses else None
+
+    def update(self, topic, stamp, fields) -> list[StreamedPose]:
+        """Store one message; return the poses it releases, oldest first.
 
         Parameters
         ----------
@@ -537,8 +770,9 @@ class StreamingPoseEstimator:
             One of ``topics_``.
         stamp : float
             Seconds, the message's header stamp. Messages of one topic must
-            come in increasing stamp order; those of other topics stamped at
-            or before a reference stamp must be pushed before it to be used.
+            come in increasing stamp order. With ``method="previous"``, the
+            messages of other topics stamped at or before a reference stamp
+            must be pushed before it to be used.
         fields : dict of str to float, or sequence of float
             The message: a dict with (at least) the fields ``fields_[topic]``
             (others are ignored; the laser geometry ``angle_min``,
@@ -548,9 +782,9 @@ class StreamingPoseEstimator:
 
         Returns
         -------
-        pose : tuple of float or None
-            ``(stamp, x, y, yaw)`` (metres, radians) for a reference message
-            that could be synchronized; None otherwise.
+        poses : list of StreamedPose
+            One per reference message synchronized by this message: none, or
+            (when the wait for a later message ends) one or several.
 
         Raises
         ------
@@ -580,37 +814,96 @@ class StreamingPoseEstimator:
                 DataWarning,
                 stacklevel=external_stacklevel(),
             )
-            return None
+            return []
         self._latest[topic] = (stamp, values)
-        if topic != self.reference_:
-            return None
-        return self._pose(stamp)
+        if topic == self.reference_:
+            self._pending.append((stamp, values))
+            if len(self._pending) > MAX_PENDING:  # the wait is bounded
+                old, _ = self._pending.popleft()
+                for other in self._not_ready(old):
+                    self.n_skipped_[other] += 1
+        else:
+            stamps, rows = self._history[topic]
+            stamps.append(stamp)
+            rows.append(values)
+        return self._drain()
 
-    def _pose(self, stamp: float):
-        for topic in self.topics_:
-            message = self._latest.get(topic)
-            too_old = (
-                message is not None
-                and self._tolerance is not None
-                and stamp - message[0] > self._tolerance
-            )
-            if message is None or too_old:
+    def _not_ready(self, stamp: float) -> list[str]:
+        """The topics whose messages cannot synchronize ``stamp`` yet."""
+        if not self._waits:
+            return []
+        return [
+            t
+            for t, (stamps, _) in self._history.items()
+            if not stamps or stamps[-1] < stamp
+        ]
+
+    def _drain(self) -> list[StreamedPose]:
+        """Poses of the waiting reference messages that can be synchronized."""
+        poses = []
+        while self._pending and not self._not_ready(self._pending[0][0]):
+            stamp, values = self._pending.popleft()
+            row = self._synchronized(stamp, values)
+            if row is not None:
+                poses.append(self._pose(*row))
+        return poses
+
+    def _synchronized(self, stamp: float, own: np.ndarray):
+        """The synchronized row of a reference message, as ``SyncTopics``
+        builds it; None (counted in ``n_skipped_``) when a topic has none."""
+        parts = {self.reference_: own}
+        for topic, (stamps, rows) in self._history.items():
+            if not stamps:
                 self.n_skipped_[topic] += 1
                 return None
-        row, values = self._row(stamp)
+            match = match_stamps(
+                np.fromiter(stamps, np.float64, len(stamps)),
+                np.array([stamp]),
+                self._method,
+                self._tolerance,
+            )
+            if not match.valid[0]:
+                self.n_skipped_[topic] += 1
+                return None
+            weight = 0.0 if match.weight is None else float(match.weight[0])
+            parts[topic] = self._gather[topic](
+                rows[int(match.lo[0])], rows[int(match.hi[0])], weight
+            )
+        missing = [t for t in self._laser if not self._geometry.get(t)]
+        if missing:
+            raise RecordingError(
+                f"StreamingPoseEstimator: no laser geometry for topic(s) {missing}; "
+                f"pass {list(LASER_ATTRS)} in the fields of (at least) their "
+                "first message"
+            )
+        values = np.concatenate([np.array([stamp])] + [parts[t] for t in self.topics_])
+        row = pd.DataFrame(values[None, :], columns=self._columns)
+        row.attrs = {"laser": {t: dict(self._geometry[t]) for t in self._laser}}
+        return stamp, row, values
+
+    def _pose(self, stamp: float, row: pd.DataFrame, values: np.ndarray):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", DataWarning)
-            outputs = [
-                np.reshape(branch.step(row, values), -1) for branch in self._branches
-            ]
+            if self._tracker is not None:
+                (x, y, yaw), covariance, odometry = self._tracker.step(row, values)
+            else:
+                outputs = [
+                    np.reshape(branch.step(row, values), -1)
+                    for branch in self._branches
+                ]
+                if len(outputs) == 1:  # one pose estimator: x, y, yaw (degrees)
+                    x, y, yaw_degrees = outputs[0]
+                else:  # the thesis's two pipelines: yaw (degrees), then x, y
+                    (yaw_degrees,), (x, y) = outputs
+                yaw = yaw_from_network(yaw_degrees)
+                covariance = None
+                odometry = None
+                if self.odometry_ is not None:
+                    odometry = odometry_poses(row, self.odometry_)[0]
         self._report(caught)
         self.n_poses_ += 1
-        if len(outputs) == 1:  # one pose estimator: x, y, yaw (degrees)
-            x, y, yaw_degrees = outputs[0]
-        else:  # the thesis's two pipelines: yaw (degrees), then x, y
-            (yaw_degrees,), (x, y) = outputs
-        yaw = float(wrap_angle(yaw_from_network(yaw_degrees)))
-        return (stamp, float(x), float(y), yaw)
+        yaw = float(wrap_angle(yaw))
+        return StreamedPose(stamp, float(x), float(y), yaw, covariance, odometry)
 
     def _report(self, caught) -> None:
         """Count the DataWarnings of the pipelines (one row each, so one per
@@ -631,20 +924,22 @@ class StreamingPoseEstimator:
                     stacklevel=external_stacklevel(),
                 )
 
-    def _row(self, stamp: float) -> pd.DataFrame:
-        """The synchronized row of ``stamp``, as ``SyncTopics`` builds it."""
-        missing = [t for t in self._laser if not self._geometry.get(t)]
-        if missing:
-            raise RecordingError(
-                f"StreamingPoseEstimator: no laser geometry for topic(s) {missing}; "
-                f"pass {list(LASER_ATTRS)} in the fields of (at least) their "
-                "first message"
-            )
-        values = [np.array([stamp])] + [self._latest[t][1] for t in self.topics_]
-        values = np.concatenate(values)
-        row = pd.DataFrame(values[None, :], columns=self._columns)
-        row.attrs = {"laser": {t: dict(self._geometry[t]) for t in self._laser}}
-        return row, values
-
     def __repr__(self) -> str:
-        return f"StreamingPoseEstimator(model={self.model!r}, history={self.history!r})"
+        return (
+            f"StreamingPoseEstimator(model={self.model!r}, history={self.history!r}, "
+            f"start={self.start!r})"
+        )
+
+
+def finite_pose(pose) -> np.ndarray:
+    """``pose`` as 3 finite float64 (x, y, yaw), or a ConfigError."""
+    try:
+        array = np.asarray(pose, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        array = np.full(0, np.nan)
+    if array.shape != (3,) or not np.isfinite(array).all():
+        raise ConfigError(
+            "StreamingPoseEstimator: a start pose must be 3 finite numbers (x, y, "
+            f"yaw in m, m, rad); got {pose!r:.80}"
+        )
+    return array
