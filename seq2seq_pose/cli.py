@@ -170,6 +170,8 @@ def _build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--align", action="store_true", help="SE(2)-align before ATE")
     evaluate.add_argument("--plot", help="write an aligned trajectory plot (.png)")
     evaluate.add_argument("--json", help="write the result as JSON")
+    # Parsed by seq2seq_pose.ros (see main), with ROS's _param:= and remappings.
+    sub.add_parser("ros", help="run the ROS 1 node of a model", add_help=False)
     return parser
 
 
@@ -1068,6 +1070,11 @@ def main(argv=None) -> int:
     # Spinning OpenMP threads slow torch down many times on small shared CPUs
     # (a robot's computer); only effective before torch is first imported.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["ros"]:  # its own options and ROS's name:=value arguments
+        from .ros import main as ros_main
+
+        return ros_main(argv[1:])
     args = _build_parser().parse_args(argv)
     shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
