@@ -432,13 +432,8 @@ def _param(rospy, name, default):
 def main(argv=None) -> int:
     """Run the node until shutdown; the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    try:
-        ros = import_ros()
-    except RosUnavailable as exc:
-        print(f"seq2seq-pose ros: error: {exc}", file=sys.stderr)
-        return 1
-    rospy = ros.rospy
-    args = _parser().parse_args(rospy.myargv([sys.argv[0], *argv])[1:])
+    # ROS's own arguments (remappings, _param:=value, __name:=...) are ROS's.
+    args = _parser().parse_args([a for a in argv if ":=" not in a])
     # Spinning OpenMP threads slow torch down on a robot's small CPU.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from .persistence import load_model
@@ -450,6 +445,12 @@ def main(argv=None) -> int:
             f"seq2seq-pose ros: error: cannot load {args.model}: {exc}", file=sys.stderr
         )
         return 1
+    try:
+        ros = import_ros()
+    except RosUnavailable as exc:
+        print(f"seq2seq-pose ros: error: {exc}", file=sys.stderr)
+        return 1
+    rospy = ros.rospy
     rospy.init_node(NODE_NAME, argv=[sys.argv[0], *argv])
     start = args.start_pose or _param(rospy, "start_pose", None)
     frames = {
