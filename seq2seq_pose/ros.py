@@ -172,15 +172,16 @@ class PoseNode:
     start : array-like of shape (3,) or None
         Start pose ``x, y, yaw`` for a model that integrates motion; None:
         the odometry's first pose.
-    accept_inf : bool, default=False
-        Pass ``+inf`` ranges (REP 117's "no return") to the model, which
-        treats readings beyond ``range_max`` as invalid as offline; False
-        skips such a scan as bad.
+    accept_inf : bool, default=True
+        Pass ``+inf`` ranges (REP 117's "no return", which real lasers and
+        the simulator report) to the model, which treats readings beyond
+        ``range_max`` as invalid exactly as offline; False skips such a scan
+        as bad. NaN and ``-inf`` ranges always make a scan bad.
     clock : callable, default=time.perf_counter
         For the receipt-to-publish latency.
     """
 
-    def __init__(self, model, publish, warn, start=None, accept_inf=False, clock=None):
+    def __init__(self, model, publish, warn, start=None, accept_inf=True, clock=None):
         from ._streaming import StreamingPoseEstimator
 
         self.estimator = StreamingPoseEstimator(model)
@@ -258,11 +259,12 @@ class PoseNode:
             return None
         bad = np.isnan(ranges) | (np.isinf(ranges) & ~(self.accept_inf & (ranges > 0)))
         if bad.any():
+            what = "NaN or -inf" if self.accept_inf else "NaN or inf"
             self._reject(
                 ros_topic,
                 "ranges",
-                f"ranges has {int(bad.sum())} NaN or inf value(s), first at "
-                f"beam {int(np.flatnonzero(bad)[0])}",
+                f"ranges has {int(bad.sum())} {what} value(s), first at beam "
+                f"{int(np.flatnonzero(bad)[0])}",
             )
             return None
         if expected is None:
@@ -292,7 +294,7 @@ class PoseNode:
         }
         for field, value in values.items():
             if not math.isfinite(value):
-                where = names.get(field, f"pose.pose.orientation.{field[1]}")
+                where = names.get(field) or f"pose.pose.orientation.{field[1:]}"
                 self._reject(ros_topic, "not finite", f"{where} is {value}")
                 return None
         norm = math.sqrt(q.x**2 + q.y**2 + q.z**2 + q.w**2)
@@ -488,7 +490,7 @@ def main(argv=None) -> int:
             publish,
             rospy.logwarn,
             start=start,
-            accept_inf=bool(_param(rospy, "accept_inf", False)),
+            accept_inf=bool(_param(rospy, "accept_inf", True)),
         )
     except Seq2SeqPoseError as exc:
         rospy.logfatal(f"{NODE_NAME}: {exc}")

@@ -116,10 +116,14 @@ def test_the_node_publishes_the_offline_poses_and_map_to_odom(run, best):
 @pytest.mark.parametrize(
     "topic, change, field",
     [
-        ("scan", lambda m: setattr(m, "ranges", m.ranges[:-1]), "689 beams"),
+        ("scan", lambda m: setattr(m, "ranges", m.ranges[:-1]), "ranges has 688 beams"),
         ("scan", lambda m: setattr(m, "angle_increment", 0.01), "angle_increment"),
         ("scan", lambda m: m.ranges.__setitem__(3, math.nan), "beam 3"),
-        ("scan", lambda m: m.ranges.__setitem__(5, math.inf), "beam 5"),
+        (
+            "scan",
+            lambda m: m.ranges.__setitem__(5, -math.inf),
+            "-inf value(s), first at beam 5",
+        ),
         ("odom", lambda m: setattr(m.pose.pose.orientation, "w", 2.0), "orientation"),
         ("odom", lambda m: setattr(m.pose.pose.position, "x", math.nan), "position.x"),
         ("odom", lambda m: setattr(m.twist.twist.angular, "z", math.inf), "angular.z"),
@@ -138,6 +142,17 @@ def test_a_bad_message_is_skipped_and_warned_once(run, best, topic, change, fiel
     assert list(node.node.n_rejected.values()) == [2]
     node.feed(msgs[40:])  # the node goes on
     assert len(node.poses) > good
+
+
+def test_inf_ranges_are_no_returns_unless_refused(run, best):
+    msgs = messages(run)[:40]
+    inf = [i for i, (t, m) in enumerate(msgs) if t == "scan" and math.inf in m.ranges]
+    assert inf  # the simulator reports no return as +inf, as REP 117 says
+    assert Recorder(best).feed(msgs).warnings == []
+    strict = Recorder(best, accept_inf=False).feed(msgs)
+    (text,) = strict.warnings
+    assert "NaN or inf value(s)" in text
+    assert strict.node.n_rejected == {"/scan: ranges": len(inf)}
 
 
 def test_stamps_out_of_order_are_skipped(run, best):
