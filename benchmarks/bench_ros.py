@@ -1,7 +1,8 @@
 """Latency of the ROS 1 node under a real master, receipt to publish, per scan.
 
 The recommended model (``make_model(preset="best")``, here restricted to
-its ``"scan matching"`` candidate so that the fit stays short) is fitted on
+its ``"scan matching"`` candidate and first matcher setting so that the fit
+stays short) is fitted on
 MIT CSAIL's training span (the first 60 % of the scans) and saved; then, on
 a free localhost port, ``rosmaster``, the node (``python -m
 seq2seq_pose.ros``), ``rosbag record`` and ``rosbag play -r RATE -s START -u
@@ -64,11 +65,14 @@ def fit_model(path: Path):
     """The recommended model on MIT CSAIL's training span, saved to ``path``."""
     recording = load_mit_csail().recording
     train, test = split_recording(recording, 0.6, reference="scan")
-    # One candidate: the fit runs the matcher over the span once per setting
-    # (the full CV adds minutes, and the node streams any candidate alike).
-    model = make_model(train, preset="best").set_params(
-        pose__candidates=["scan matching"]
-    )
+    # One candidate and one matcher setting: the fit runs the matcher over
+    # the span once per setting (the full CV adds minutes, and the node
+    # streams any candidate alike).
+    model = make_model(train, preset="best")
+    matcher = model.pose.matcher
+    if isinstance(matcher, (list, tuple)):
+        matcher = matcher[0]
+    model.set_params(pose__candidates=["scan matching"], pose__matcher=matcher)
     model.fit(train)
     save_model(model, path, overwrite=True)
     return model, recording, test

@@ -563,13 +563,17 @@ class StreamingPoseEstimator:
     >>> best = make_model(run, preset="best").set_params(
     ...     pose__candidates=["odometry"]).fit(run)
     >>> stream = StreamingPoseEstimator(best, start=(0.0, 0.0, 0.0))
-    >>> scan = run[stream.reference_].iloc[1]
-    >>> stream.update(stream.reference_, scan["stamp"], {**scan, **run[
-    ...     stream.reference_].attrs})
+    >>> scans, odom = run[stream.reference_], run["odom"]
+    >>> scan = {**scans.iloc[1].to_dict(), **scans.attrs}
+    >>> def message(frame, rows):
+    ...     return frame[rows].iloc[[0, -1]].to_dict("records")
+    >>> before, after = message(odom, odom["stamp"] <= scan["stamp"])[1], message(
+    ...     odom, odom["stamp"] >= scan["stamp"])[0]
+    >>> stream.update("odom", before["stamp"], before)
     []
-    >>> odom = run["odom"]
-    >>> later = odom[odom["stamp"] >= scan["stamp"]].iloc[0]
-    >>> [p.stamp for p in stream.update("odom", later["stamp"], later)] == [
+    >>> stream.update(stream.reference_, scan["stamp"], scan)  # waits
+    []
+    >>> [p.stamp for p in stream.update("odom", after["stamp"], after)] == [
     ...     scan["stamp"]]
     True
     """

@@ -151,11 +151,27 @@ def test_reference_waits_for_every_topic(fitted, msgs):
     assert sum(estimator.n_skipped_.values()) == 1 and estimator.n_poses_ == 0
 
 
+def test_a_model_synchronized_on_later_messages_waits_for_them(fitted, run, msgs):
+    """SyncTopics(method="next"), the thesis preset's: a scan2 pose comes once
+    every other topic has a message at or after its stamp (a bounded wait)."""
+    model = copy.deepcopy(fitted)
+    model.sync_.set_params(method="next")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        offline = model.predict(run).to_numpy()
+        estimator = StreamingPoseEstimator(model)
+        poses, waited = [], 0
+        for msg in msgs:
+            released = estimator.update(*msg)
+            waited += msg[0] == "scan2" and not released
+            poses += [p[:4] for p in released]
+    assert waited > 0 and estimator.n_pending <= 1
+    np.testing.assert_allclose(np.array(poses), offline, rtol=1e-9, atol=1e-9)
+
+
 @pytest.mark.parametrize(
     "change, match",
     [
-        ({"sync_": {"method": "next"}}, "method='next'.*after the reference stamp"),
-        ({"sync_": {"method": "linear"}}, "method='linear'"),
         ({"position_": {"model__causal": False}}, "position_ .*causal=False"),
         ({"orientation_": {"model__causal": False}}, "orientation_ .*causal=False"),
     ],
@@ -218,3 +234,56 @@ def test_rows_in_field_order_equal_dicts(fitted, msgs):
         else:
             b = by_row.push(topic, stamp, [fields[f] for f in by_row.fields_[topic]])
         assert a == b
+
+
+# -- the recommended model (PoseTracker) ---------------------------------------
+@pytest.fixture(scope="module")
+def best(run):
+    from seq2seq_pose import make_model
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        model = make_model(run, preset="best").set_params(
+            pose__candidates=["scan matching"]
+        )
+        return model.fit(run)
+
+
+@pytest.mark.parametrize("scan_first", [False, True])
+def test_the_recommended_model_streams_as_it_predicts(best, run, scan_first):
+    """``SyncTopics(method="linear")``: the odometry interpolated at each scan
+    stamp, so a scan waits for the first odometry message at or after it."""
+    start = (0.5, -1.0, 0.2)
+    offline = best.predict(run, start=start)
+    estimator = StreamingPoseEstimator(best, start=start)
+    assert estimator.odometry_ == "odom" and estimator.history_min_ == 1
+    msgs = messages(best, run)
+    if scan_first:  # scans pushed before the odometry of their stamp
+        msgs = sorted(msgs, key=lambda m: (m[1], m[0] == "odom"))
+    poses = [p for msg in msgs for p in estimator.update(*msg)]
+    assert len(poses) == len(offline)
+    online = np.array([p[:4] for p in poses])
+    np.testing.assert_allclose(online[:, 0], offline["stamp"], rtol=0, atol=0)
+    np.testing.assert_allclose(online[:, 1:3], offline[["x", "y"]], atol=1e-6)
+    np.testing.assert_allclose(online[:, 3], offline["yaw"], atol=1e-6)
+    assert poses[0].odometry.shape == (3,)
+    assert all(p.covariance is None or p.covariance.shape == (3, 3) for p in poses)
+
+
+def test_the_recommended_model_restarts_from_a_new_start(best, run):
+    msgs = messages(best, run)
+    estimator = StreamingPoseEstimator(best)
+    first = [p for msg in msgs[:40] for p in estimator.update(*msg)]
+    # no start: the odometry's first pose, as PoseTracker.predict(start=None)
+    assert first[0][1:3] == pytest.approx(tuple(first[0].odometry[:2]))
+    estimator.reset(start=(3.0, 4.0, 0.5))
+    again = [p for msg in msgs[40:] for p in estimator.update(*msg)]
+    assert again[0][1:4] == pytest.approx((3.0, 4.0, 0.5))
+    assert estimator.n_poses_ == len(again)
+    with pytest.raises(ConfigError, match="start pose must be 3 finite"):
+        estimator.reset(start=(0.0, float("nan"), 0.0))
+
+
+def test_a_start_pose_is_refused_by_a_model_of_absolute_poses(fitted):
+    with pytest.raises(ConfigError, match="absolute poses"):
+        StreamingPoseEstimator(fitted, start=(0.0, 0.0, 0.0))
