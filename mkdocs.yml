@@ -18,6 +18,7 @@ nav:
   - Command line: cli.md
   - Your own robot: your-own-robot.md
   - Localization on new recordings: localization.md
+  - On the robot: on-the-robot.md
   - Examples: examples.md
   - Benchmarks: benchmarks.md
   - Scaling out and robustness: robustness.md

@@ -43,7 +43,6 @@ import numpy as np
 from seq2seq_pose import geometry, load_model, make_model, save_model
 from seq2seq_pose.datasets import load_mit_csail, split_recording
 from seq2seq_pose.io import pose_frame_of, read_bag
-from seq2seq_pose.ros import RosUnavailable, import_ros
 
 TOOLS = ("rosmaster", "rosbag")
 POSE_TOPIC = "/seq2seq_pose/pose"
@@ -54,10 +53,15 @@ def ros_missing() -> str | None:
     missing = [tool for tool in TOOLS if shutil.which(tool) is None]
     if missing:
         return f"no {', '.join(missing)} on PATH (apt-get install ros-core ...)"
-    try:
-        import_ros()
-    except RosUnavailable as exc:
-        return str(exc)
+    # In a child process: importing ROS extends sys.path, which this one keeps.
+    done = subprocess.run(
+        [sys.executable, "-c", "from seq2seq_pose.ros import import_ros; import_ros()"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    if done.returncode:
+        return done.stderr.strip().splitlines()[-1]
     return None
 
 

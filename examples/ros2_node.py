@@ -1,90 +1,84 @@
 """A ROS 2 node publishing the poses of a fitted model online (a sketch).
 
-The ROS 2 (``rclpy``) twin of ``ros_node.py``: it subscribes to the input
-topics of a :class:`~seq2seq_pose.PoseModel` fitted with
-``SyncTopics(method="previous")`` and causal filters (see
-:class:`~seq2seq_pose.StreamingPoseEstimator`), pushes every message into a
-:class:`~seq2seq_pose.StreamingPoseEstimator`, and publishes one
-``geometry_msgs/msg/PoseStamped`` per message of the reference topic on
-``~/pose``.
+The ROS 2 (``rclpy``) twin of the package's ROS 1 node
+(:mod:`seq2seq_pose.ros`), on the same core: :class:`seq2seq_pose.ros.PoseNode`
+checks and converts the messages and streams them through
+:class:`~seq2seq_pose.StreamingPoseEstimator`; this file only wires it to
+rclpy. It subscribes to the model's ``sensor_msgs/msg/LaserScan`` and
+``nav_msgs/msg/Odometry`` topics (each model topic ``T`` from the parameter
+``T_topic``, default ``T``) and publishes, per scan, ``~/pose``
+(``geometry_msgs/msg/PoseWithCovarianceStamped``) and ``map -> odom`` on
+``/tf``. rclpy is not installable on the machines this package is tested on,
+so this sketch is tested with stand-in rclpy modules only.
 
-Fit and save the model offline first, in the safe model format (a zip that
-:func:`~seq2seq_pose.load_model` reads without running pickled code)::
+Fit and save the model offline first, in the safe model format
+(``seq2seq-pose fit ... --model model.zip``), then, in a sourced ROS 2
+environment (e.g. ``source /opt/ros/humble/setup.bash``) with the robot or
+``ros2 bag play`` publishing ``/scan`` and ``/odom``::
 
-    model = PoseModel(sync=SyncTopics(method="previous"),
-                      orientation=make_orientation_pipeline(model__causal=True),
-                      position=make_position_pipeline(model__causal=True)).fit(run)
-    save_model(model, "model.zip", overwrite=True)
+    python examples/ros2_node.py --ros-args -p model:=model.zip
 
-(``seq2seq-pose fit ... --model model.zip`` writes the same format), then, in
-a sourced ROS 2 environment (e.g. ``source /opt/ros/humble/setup.bash``) with
-the robot or ``ros2 bag play`` publishing ``/scan``, ``/scan2`` and ``/odom``::
-
-    python examples/ros2_node.py --ros-args -p model:=model.zip -p frame_id:=odom
-
-``ros_node.py`` must sit beside this file (the message conversions are
-shared). Model topics map to ROS topics by ``TOPICS`` of ``ros_node.py``;
-remap them as usual (``-r scan2:=/rear_laser/scan``). The default executor
-is single-threaded, so the callbacks never run at once.
+The default executor is single-threaded, so the callbacks never run at once.
 """
-
-from ros_node import TOPICS, odom_fields, scan_fields
-
-
-def stamp_seconds(stamp) -> float:
-    """A ``builtin_interfaces/msg/Time`` in seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def main() -> None:
     import rclpy
-    from geometry_msgs.msg import PoseStamped
+    from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
     from sensor_msgs.msg import LaserScan
+    from tf2_msgs.msg import TFMessage
 
-    from seq2seq_pose import StreamingPoseEstimator, load_model
-    from seq2seq_pose._angles import yaw_to_quat
+    from seq2seq_pose import load_model
+    from seq2seq_pose.ros import NODE_NAME, PoseNode, pose_message, transform_message
 
-    class PoseNode(Node):
+    def ros2_stamp(seconds):
+        msg = PoseWithCovarianceStamped().header.stamp
+        msg.sec, msg.nanosec = divmod(int(round(seconds * 1e9)), 10**9)
+        return msg
+
+    class PoseNode2(Node):
         def __init__(self):
-            super().__init__("seq2seq_pose")
-            model_path = self.declare_parameter("model", "model.zip").value
-            self.frame_id = self.declare_parameter("frame_id", "odom").value
-            self.estimator = StreamingPoseEstimator(load_model(model_path))
-            self.publisher = self.create_publisher(PoseStamped, "~/pose", 10)
-            for topic in self.estimator.topics_:
-                kind, to_fields = (
-                    (LaserScan, scan_fields)
-                    if topic.startswith("scan")
-                    else (Odometry, odom_fields)
-                )
+            super().__init__(NODE_NAME)
+            model = load_model(self.declare_parameter("model", "model.zip").value)
+            self.frames = (
+                self.declare_parameter("global_frame", "map").value,
+                self.declare_parameter("odom_frame", "odom").value,
+            )
+            self.pose_pub = self.create_publisher(
+                PoseWithCovarianceStamped, "~/pose", 10
+            )
+            self.tf_pub = self.create_publisher(TFMessage, "/tf", 100)
+            logger = self.get_logger()
+            self.core = PoseNode(model, self.publish, logger.warning)
+            for topic in self.core.estimator.topics_:
+                name = self.declare_parameter(f"{topic}_topic", topic).value
+                if topic in self.core.lasers:
+                    kind, callback = LaserScan, self.core.on_scan
+                else:
+                    kind, callback = Odometry, self.core.on_odometry
                 self.create_subscription(
-                    kind, TOPICS[topic], self.callback(topic, to_fields), 50
+                    kind, name, lambda m, t=topic, n=name, c=callback: c(t, n, m), 200
                 )
-            self.get_logger().info(f"streaming {list(self.estimator.topics_)}")
+            self.create_subscription(
+                PoseWithCovarianceStamped, "/initialpose", self.core.on_initial_pose, 1
+            )
+            logger.info(f"streaming {list(self.core.estimator.topics_)}")
 
-        def callback(self, topic, to_fields):
-            def on_message(msg):
-                stamp = stamp_seconds(msg.header.stamp)
-                pose = self.estimator.push(topic, stamp, to_fields(msg))
-                if pose is None:  # not the reference topic, or warming up
-                    return
-                t, x, y, yaw = pose
-                out = PoseStamped()
-                sec, nanosec = divmod(int(round(t * 1e9)), 10**9)
-                out.header.stamp.sec, out.header.stamp.nanosec = sec, nanosec
-                out.header.frame_id = self.frame_id
-                out.pose.position.x, out.pose.position.y = float(x), float(y)
-                qx, qy, qz, qw = (float(v) for v in yaw_to_quat(yaw))
-                out.pose.orientation.x, out.pose.orientation.y = qx, qy
-                out.pose.orientation.z, out.pose.orientation.w = qz, qw
-                self.publisher.publish(out)
-
-            return on_message
+        def publish(self, pose, ros_stamp):
+            stamp = ros2_stamp(pose.stamp) if ros_stamp is None else ros_stamp
+            global_frame, odom_frame = self.frames
+            msg = PoseWithCovarianceStamped()
+            self.pose_pub.publish(pose_message(msg, pose, stamp, global_frame))
+            if pose.odometry is not None:
+                tf = transform_message(
+                    TransformStamped(), pose, stamp, global_frame, odom_frame
+                )
+                self.tf_pub.publish(TFMessage(transforms=[tf]))
 
     rclpy.init()
-    node = PoseNode()
+    node = PoseNode2()
     try:
         rclpy.spin(node)
     except KeyboardInterrupt:
@@ -100,7 +94,7 @@ if __name__ == "__main__":
     except ImportError:
         raise SystemExit(
             "examples/ros2_node.py needs ROS 2 (rclpy, geometry_msgs, nav_msgs, "
-            "sensor_msgs): source your ROS 2 environment (e.g. "
+            "sensor_msgs, tf2_msgs): source your ROS 2 environment (e.g. "
             "/opt/ros/humble/setup.bash) and run it again"
         ) from None
     main()

@@ -40,6 +40,7 @@ __getattr__, __dir__, __all__ = attach(
         "PoseFusion": ".filters._fusion",
         "OdometryRelative": "._relative",
         "StreamingPoseEstimator": "._streaming",
+        "StreamedPose": "._streaming",
         "calibrate_odometry": ".odometry._calibration",
         "make_model": "._presets",
         "PoseTracker": ".localization",

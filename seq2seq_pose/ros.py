@@ -54,7 +54,9 @@ __all__ = [
     "RosUnavailable",
     "import_ros",
     "main",
+    "pose_message",
     "stamp_seconds",
+    "transform_message",
     "transform_to_odom",
 ]
 
@@ -408,6 +410,30 @@ _GEOMETRY = ("angle_min", "angle_increment", "range_min", "range_max")
 _MAX_WAITING = 100
 
 
+def pose_message(out, pose, stamp, frame_id: str):
+    """Fill ``out``, a ``geometry_msgs/PoseWithCovarianceStamped`` (ROS 1 or 2),
+    with a :class:`~seq2seq_pose.StreamedPose` stamped ``stamp``."""
+    out.header.stamp, out.header.frame_id = stamp, frame_id
+    p = out.pose.pose
+    p.position.x, p.position.y = float(pose.x), float(pose.y)
+    q = [float(v) for v in yaw_to_quat(pose.yaw)]
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
+    out.pose.covariance = _covariance_6x6(pose.covariance)
+    return out
+
+
+def transform_message(out, pose, stamp, parent: str, child: str):
+    """Fill ``out``, a ``geometry_msgs/TransformStamped``, with the ``parent ->
+    child`` (map -> odom) transform of a pose that has its odometry pose."""
+    x, y, yaw = transform_to_odom((pose.x, pose.y, pose.yaw), pose.odometry)
+    out.header.stamp, out.header.frame_id = stamp, parent
+    out.child_frame_id = child
+    out.transform.translation.x, out.transform.translation.y = float(x), float(y)
+    r = out.transform.rotation
+    r.x, r.y, r.z, r.w = (float(v) for v in yaw_to_quat(yaw))
+    return out
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="seq2seq-pose ros",
@@ -465,24 +491,15 @@ def main(argv=None) -> int:
 
     def publish(pose, ros_stamp):
         stamp = rospy.Time.from_sec(pose.stamp) if ros_stamp is None else ros_stamp
-        out = ros.PoseWithCovarianceStamped()
-        out.header.stamp, out.header.frame_id = stamp, frames["global"]
-        p = out.pose.pose
-        p.position.x, p.position.y = pose.x, pose.y
-        q = [float(v) for v in yaw_to_quat(pose.yaw)]
-        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
-        out.pose.covariance = _covariance_6x6(pose.covariance)
-        pose_pub.publish(out)
-        if pose.odometry is None:
-            return
-        x, y, yaw = transform_to_odom((pose.x, pose.y, pose.yaw), pose.odometry)
-        tf = ros.TransformStamped()
-        tf.header.stamp = stamp + rospy.Duration.from_sec(tolerance)
-        tf.header.frame_id, tf.child_frame_id = frames["global"], frames["odom"]
-        tf.transform.translation.x, tf.transform.translation.y = float(x), float(y)
-        r = tf.transform.rotation
-        r.x, r.y, r.z, r.w = (float(v) for v in yaw_to_quat(yaw))
-        tf_pub.publish(ros.TFMessage(transforms=[tf]))
+        pose_pub.publish(
+            pose_message(ros.PoseWithCovarianceStamped(), pose, stamp, frames["global"])
+        )
+        if pose.odometry is not None:
+            later = stamp + rospy.Duration.from_sec(tolerance)
+            tf = transform_message(
+                ros.TransformStamped(), pose, later, frames["global"], frames["odom"]
+            )
+            tf_pub.publish(ros.TFMessage(transforms=[tf]))
 
     try:
         node = PoseNode(

@@ -31,6 +31,7 @@ TINY = {
     ],
     "bench_long_recording.py": ["--minutes", "0.1", "--chunk-sizes", "200"],
     "bench_preprocessing.py": ["--minutes", "0.2"],
+    "bench_ros.py": ["--window", "5"],
     "bench_streaming.py": ["--fit-duration", "6", "--duration", "5"],
     "bench_thesis_preset.py": ["--variants", "defaults", "--epochs", "1"],
 }  # fmt: skip

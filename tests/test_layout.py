@@ -124,7 +124,7 @@ LAYERS = (
     {"scan_matching", "motion", "localization"},
     {"pipelines", "_model", "_relative", "_streaming", "persistence", "config"},
     {"_presets"},
-    {"experiment", "report", "plotting", "cli"},
+    {"experiment", "report", "plotting", "cli", "ros"},
 )
 OUTSIDE = {"", "_lazy", "_version"}
 

@@ -1,15 +1,22 @@
-"""The ROS 1 and ROS 2 example nodes (issue 13, item 7): both load the safe
-model format with ``load_model`` and publish the estimator's poses. ROS is
-not needed: stand-in ``rospy`` / ``rclpy`` modules record what the nodes do."""
+"""The ROS example nodes: ``ros_node.py`` starts the package's ROS 1 node
+(tested under a real master in test_ros.py), ``ros2_node.py`` wires the same
+core (:class:`seq2seq_pose.ros.PoseNode`) to rclpy, which is not installable
+here: stand-in ``rclpy`` and message modules record what it does."""
 
+import runpy
 import subprocess
 import sys
 import types
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import seq2seq_pose
+import seq2seq_pose.ros
+from seq2seq_pose import DataWarning, make_model
+from seq2seq_pose.datasets import make_monarch_run
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -21,83 +28,48 @@ class Msg:
         self.__dict__.update(fields)
 
     def __getattr__(self, name):
+        if name.startswith("__"):
+            raise AttributeError(name)
         value = Msg()
         setattr(self, name, value)
         return value
 
 
-def laser_msg(stamp):
-    return Msg(
-        header=Msg(stamp=stamp), ranges=[1.0, 2.0], angle_min=-1.0,
-        angle_increment=2.0, range_min=0.1, range_max=30.0,
-    )  # fmt: skip
+def test_the_ros1_example_runs_the_package_node(monkeypatch):
+    called = []
+    monkeypatch.setattr(seq2seq_pose.ros, "main", lambda: called.append(1) or 0)
+    with pytest.raises(SystemExit) as exit_:
+        runpy.run_path(str(EXAMPLES / "ros_node.py"), run_name="__main__")
+    assert exit_.value.code == 0 and called == [1]
 
 
-class FakeEstimator:
-    topics_ = ("scan", "odom")
-
-    def __init__(self, model):
-        self.model, self.pushed = model, []
-
-    def push(self, topic, stamp, fields):
-        self.pushed.append((topic, stamp, fields))
-        return (stamp, 1.0, 2.0, 0.5) if topic == "scan" else None
-
-
-@pytest.fixture
-def safe_loading(monkeypatch):
-    loaded = []
-
-    def load_model(path, **kwargs):
-        loaded.append(str(path))
-        return "the model"
-
-    monkeypatch.setattr(seq2seq_pose, "load_model", load_model)
-    monkeypatch.setattr(seq2seq_pose, "StreamingPoseEstimator", FakeEstimator)
-    monkeypatch.syspath_prepend(str(EXAMPLES))
-    return loaded
+@pytest.fixture(scope="module")
+def best():
+    run = make_monarch_run(duration=20.0, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        model = make_model(run, preset="best").set_params(pose__candidates=["odometry"])
+        return model.fit(run), run
 
 
 def message_modules(monkeypatch):
-    for name, cls in (
-        ("geometry_msgs", "PoseStamped"),
-        ("nav_msgs", "Odometry"),
-        ("sensor_msgs", "LaserScan"),
+    for name, classes in (
+        ("geometry_msgs", ("PoseWithCovarianceStamped", "TransformStamped")),
+        ("nav_msgs", ("Odometry",)),
+        ("sensor_msgs", ("LaserScan",)),
+        ("tf2_msgs", ("TFMessage",)),
     ):
         package, msg = types.ModuleType(name), types.ModuleType(f"{name}.msg")
-        setattr(msg, cls, type(cls, (Msg,), {}))
+        for cls in classes:
+            setattr(msg, cls, type(cls, (Msg,), {}))
         package.msg = msg
         monkeypatch.setitem(sys.modules, name, package)
         monkeypatch.setitem(sys.modules, f"{name}.msg", msg)
 
 
-def test_ros1_node_loads_the_safe_format_and_publishes(safe_loading, monkeypatch):
-    published, subscribers = [], {}
-    rospy = types.ModuleType("rospy")
-    rospy.init_node = lambda name: None
-    rospy.get_param = lambda name, default=None: default
-    rospy.loginfo = lambda *args: None
-    rospy.Time = types.SimpleNamespace(from_sec=lambda t: t)
-    rospy.Publisher = lambda *a, **k: types.SimpleNamespace(publish=published.append)
-    rospy.Subscriber = lambda topic, kind, cb, **k: subscribers.setdefault(topic, cb)
-
-    def spin():
-        subscribers["/scan"](laser_msg(Msg(to_sec=lambda: 12.5)))
-
-    rospy.spin = spin
-    monkeypatch.setitem(sys.modules, "rospy", rospy)
-    message_modules(monkeypatch)
-    import ros_node
-
-    ros_node.main()
-    assert safe_loading == ["model.zip"]
-    assert sorted(subscribers) == ["/odom", "/scan"]
-    (pose,) = published
-    assert (pose.header.stamp, pose.pose.position.x, pose.pose.position.y) == (
-        12.5, 1.0, 2.0)  # fmt: skip
-
-
-def test_ros2_node_loads_the_safe_format_and_publishes(safe_loading, monkeypatch):
+def test_the_ros2_sketch_streams_through_the_same_core(best, monkeypatch):
+    model, run = best
+    monkeypatch.setattr(seq2seq_pose, "load_model", lambda path: model)
     published, subscriptions = [], {}
 
     class Node:
@@ -108,25 +80,48 @@ def test_ros2_node_loads_the_safe_format_and_publishes(safe_loading, monkeypatch
             return types.SimpleNamespace(value=default)
 
         def create_publisher(self, kind, topic, depth):
-            return types.SimpleNamespace(publish=published.append)
+            return types.SimpleNamespace(
+                publish=lambda msg: published.append((topic, msg))
+            )
 
         def create_subscription(self, kind, topic, callback, depth):
             subscriptions[topic] = callback
 
         def get_logger(self):
-            return types.SimpleNamespace(info=lambda text: None)
+            return types.SimpleNamespace(info=print, warning=print)
 
         def destroy_node(self):
             pass
 
-    rclpy = types.ModuleType("rclpy")
-    rclpy.init = lambda: None
-    rclpy.try_shutdown = lambda: None
+    scan, odom = run["scan"], run["odom"]
+
+    def stamp(t):
+        sec, nanosec = divmod(int(round(t * 1e9)), 10**9)
+        return types.SimpleNamespace(sec=sec, nanosec=nanosec)
 
     def spin(node):
-        subscriptions["/scan"](laser_msg(Msg(sec=12, nanosec=500_000_000)))
+        for k in range(3):
+            row = odom.iloc[k]
+            orientation = Msg(x=row.qx, y=row.qy, z=row.qz, w=row.qw)
+            subscriptions["odom"](
+                Msg(
+                    header=Msg(stamp=stamp(row.stamp)),
+                    pose=Msg(pose=Msg(position=Msg(x=row.x, y=row.y),
+                                      orientation=orientation)),
+                    twist=Msg(twist=Msg(linear=Msg(x=row.vx, y=row.vy),
+                                        angular=Msg(z=row.wz))),
+                )
+            )  # fmt: skip
+            ranges = scan.filter(like="range_").iloc[k].tolist()
+            geometry = {k: scan.attrs[k] for k in seq2seq_pose.ros._GEOMETRY}
+            subscriptions["scan"](
+                Msg(header=Msg(stamp=stamp(scan["stamp"].iloc[k])), ranges=ranges,
+                    **geometry)
+            )  # fmt: skip
         raise KeyboardInterrupt
 
+    rclpy = types.ModuleType("rclpy")
+    rclpy.init = rclpy.try_shutdown = lambda: None
     rclpy.spin = spin
     rclpy_node = types.ModuleType("rclpy.node")
     rclpy_node.Node = Node
@@ -134,29 +129,33 @@ def test_ros2_node_loads_the_safe_format_and_publishes(safe_loading, monkeypatch
     monkeypatch.setitem(sys.modules, "rclpy", rclpy)
     monkeypatch.setitem(sys.modules, "rclpy.node", rclpy_node)
     message_modules(monkeypatch)
+    monkeypatch.syspath_prepend(str(EXAMPLES))
     import ros2_node
 
     ros2_node.main()
-    assert safe_loading == ["model.zip"]
-    assert sorted(subscriptions) == ["/odom", "/scan"]
-    (pose,) = published
-    assert (pose.header.stamp.sec, pose.header.stamp.nanosec) == (12, 500_000_000)
-    assert pose.pose.orientation.w == pytest.approx(0.9689, abs=1e-4)
+    assert sorted(subscriptions) == ["/initialpose", "odom", "scan"]
+    poses = [m for topic, m in published if topic == "~/pose"]
+    tfs = [m for topic, m in published if topic == "/tf"]
+    assert len(poses) == len(tfs) >= 2
+    assert poses[0].header.frame_id == "map"
+    assert (poses[0].header.stamp.sec, poses[0].header.stamp.nanosec) == (
+        0, round(scan["stamp"].iloc[0] * 1e9))  # fmt: skip
+    (tf,) = tfs[0].transforms
+    assert (tf.header.frame_id, tf.child_frame_id) == ("map", "odom")
+    assert len(poses[0].pose.covariance) == 36
+    assert np.isfinite(poses[-1].pose.pose.position.x)
 
 
-@pytest.mark.parametrize(
-    "script, ros", [("ros_node.py", "rospy"), ("ros2_node.py", "rclpy")]
-)
-def test_without_ros_the_nodes_say_what_they_need(script, ros):
+def test_without_rclpy_the_ros2_sketch_says_what_it_needs():
     try:
-        __import__(ros)
+        __import__("rclpy")
     except ImportError:
         pass
-    else:  # pragma: no cover - a machine with ROS
-        pytest.skip(f"{ros} is installed")
+    else:  # pragma: no cover - a machine with ROS 2
+        pytest.skip("rclpy is installed")
     result = subprocess.run(
-        [sys.executable, str(EXAMPLES / script)], capture_output=True, text=True,
-        cwd=EXAMPLES, timeout=120,
+        [sys.executable, str(EXAMPLES / "ros2_node.py")], capture_output=True,
+        text=True, cwd=EXAMPLES, timeout=120,
     )  # fmt: skip
     assert result.returncode != 0
-    assert "source your ROS" in result.stderr and "Traceback" not in result.stderr
+    assert "source your ROS 2" in result.stderr and "Traceback" not in result.stderr
