@@ -72,14 +72,16 @@ class _RowPath:
     """The row-wise preprocessing of a pipeline as numpy on one row.
 
     The pipeline steps (LidarDecimator, QuatToYaw, SelectColumns,
-    StandardScaler, WeightColumns, CmTokenizer) transform one-row DataFrames of ~1400
-    columns; their validation and pandas bookkeeping cost ~10 ms per row,
-    while the arithmetic is a gather and a few vector operations. This
-    compiles the fitted steps, for the synchronized columns of the
-    streaming estimator, into index arrays and does the arithmetic only.
-    :meth:`from_pipeline` returns None for a step it does not know; a row
-    it cannot vouch for (a non-finite value, a bad quaternion) goes through
-    the pipeline itself, which raises or warns as offline.
+    StandardScaler, WeightColumns, CmTokenizer) transform one-row DataFrames of
+    ~1400 columns; their validation and pandas bookkeeping cost more per row
+    than the arithmetic, a gather and a few vector operations. Each of the
+    package's row-wise steps offers that arithmetic as its row hook,
+    ``row_transform(names)``; this composes the hooks of a fitted pipeline
+    for the synchronized columns (scikit-learn's ``StandardScaler`` has none:
+    :func:`_scaler_row` is its hook). :meth:`from_pipeline` returns None for a
+    step without one; a row a hook cannot vouch for (a non-finite value, a bad
+    quaternion) goes through the pipeline itself, which raises or warns as
+    offline.
     """
 
     def __init__(self, ops, names):
@@ -90,128 +92,22 @@ class _RowPath:
     def from_pipeline(cls, pre, columns) -> _RowPath | None:
         from sklearn.preprocessing import StandardScaler
 
-        from .preprocessing._columns import SelectColumns, WeightColumns
-        from .preprocessing._lidar import LidarDecimator
-        from .preprocessing._quaternion import QuatToYaw
-        from .preprocessing._tokenizer import CmTokenizer
-
         names = [str(c) for c in columns]
         ops = []
         for _, step in pre.steps:
             if step == "passthrough" or step is None:
                 continue
-            position = {n: i for i, n in enumerate(names)}
-            if isinstance(step, LidarDecimator):
-                op, names = cls._lidar(step, names, position)
-            elif isinstance(step, QuatToYaw):
-                op, names = cls._quaternion(step, names, position)
-            elif type(step) is SelectColumns:
-                if any(n not in position for n in step.columns_):
-                    return None
-                index = np.asarray([position[n] for n in step.columns_])
-                op, names = (lambda v, index=index: v[index]), list(step.columns_)
-            elif type(step) is StandardScaler:
-                op = cls._scaler(step)
-            elif type(step) is WeightColumns:
-                op = lambda v, weights=step.weights_: v * weights  # noqa: E731
-            elif type(step) is CmTokenizer:
-                op = cls._tokenizer(step)
+            if type(step) is StandardScaler:
+                hook = _scaler_row(step, names)
+            elif hasattr(step, "row_transform"):
+                hook = step.row_transform(names)
             else:
                 return None
-            if op is None:
+            if hook is None:
                 return None
+            op, names = hook
             ops.append(op)
         return cls(ops, [str(n) for n in names])
-
-    @staticmethod
-    def _lidar(step, names, position):
-        from .preprocessing._lidar import invalid_ranges
-
-        out = [str(n) for n in step.columns_]
-        if any(n not in position for n in out):
-            return None, names
-        index = np.asarray([position[n] for n in out])
-        beams = []
-        for topic in step._steps():
-            kept = {str(b) for b in step.beams_[topic]}
-            where = np.asarray([i for i, n in enumerate(out) if n in kept])
-            lo, hi = step.range_limits_[topic]
-            beams.append((where, lo, hi, step._fill_value(topic)))
-
-        def op(values):
-            values = values[index]  # a new array: the caller's stays
-            for where, lo, hi, fill in beams:
-                readings = values[where]
-                bad = invalid_ranges(readings, lo, hi)
-                readings[bad] = fill
-                values[where] = readings
-            return values
-
-        return op, out
-
-    @staticmethod
-    def _quaternion(step, names, position):
-        from ._angles import quat_to_yaw
-        from .preprocessing._quaternion import quaternion_columns
-
-        out = [str(n) for n in step.columns_]
-        sources = {}
-        for topic in step.topics:
-            q = quaternion_columns(topic)
-            if any(c not in position for c in q):
-                return None, names
-            sources[column_name(topic)] = np.asarray([position[c] for c in q])
-        keep = np.asarray([position.get(n, -1) for n in out])
-        yaws = [(i, sources[n]) for i, n in enumerate(out) if n in sources]
-        if len(yaws) != len(sources) or (keep[[i for i, _ in yaws]] != -1).any():
-            return None, names
-        degrees = step.degrees
-
-        def op(values):
-            out_values = values[np.maximum(keep, 0)]
-            for i, q_index in yaws:
-                # (4, 1): one-element arrays, as the pipeline computes a row,
-                # so that the same vectorized loops give the same bits.
-                q = values[q_index][:, None]
-                if not np.isfinite(q).all() or not q.any():
-                    return None  # the pipeline names the bad quaternion
-                yaw = quat_to_yaw(*q)
-                if degrees:
-                    yaw = wrap_angle(np.degrees(yaw), degrees=True)
-                out_values[i] = yaw[0]
-            return out_values
-
-        return op, out
-
-    @staticmethod
-    def _scaler(step):
-        mean = step.mean_ if step.with_mean else None
-        scale = step.scale_ if step.with_std else None
-
-        def op(values):
-            values = np.array(values, dtype=np.float64)
-            if mean is not None:
-                values -= mean
-            if scale is not None:
-                values /= scale
-            return values
-
-        return op
-
-    @staticmethod
-    def _tokenizer(step):
-        from .preprocessing._tokenizer import UNK_ID
-
-        def op(values):
-            if not np.isfinite(values).all():
-                return None  # the pipeline names the column
-            words, n_clipped = step._words(np.asarray(values, np.float64)[None, :])
-            step._warn_clipped(n_clipped, "transform")
-            ids = step._ids(words)
-            step._warn_unknown(ids == UNK_ID)
-            return ids[0]
-
-        return op
 
     def __call__(self, values: np.ndarray) -> np.ndarray | None:
         """The features of the synchronized row ``values`` (float64, in the
@@ -225,9 +121,20 @@ class _RowPath:
         return values
 
 
-def column_name(topic: str) -> str:
-    """The yaw column QuatToYaw writes for ``topic``."""
-    return f"{topic}.yaw"
+def _scaler_row(step, names):
+    """The row hook of a fitted scikit-learn ``StandardScaler``."""
+    mean = step.mean_ if step.with_mean else None
+    scale = step.scale_ if step.with_std else None
+
+    def op(values):
+        values = np.array(values, dtype=np.float64)
+        if mean is not None:
+            values -= mean
+        if scale is not None:
+            values /= scale
+        return values
+
+    return op, list(names)
 
 
 class _Branch:

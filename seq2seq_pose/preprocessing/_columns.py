@@ -94,6 +94,34 @@ class SelectColumns(TransformerMixin, BaseEstimator):
         self.columns_ = np.asarray(list(kept), dtype=object)
         return self
 
+    def row_transform(self, names):
+        """This fitted step on one row, in numpy: the streaming row hook.
+
+        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
+        pipeline's steps instead of calling ``transform`` on one-row frames
+        (whose checks cost more than the arithmetic), and trusts them once
+        they gave ``transform``'s values.
+
+        Parameters
+        ----------
+        names : list of str
+            The columns of the input rows.
+
+        Returns
+        -------
+        hook : tuple or None
+            ``(function, output names)``: ``function`` maps a float64 row in
+            the order of ``names`` to a new row (or None: a row only
+            ``transform`` can report on); None where the columns are not
+            those of fit.
+        """
+        check_is_fitted(self)
+        position = {str(n): i for i, n in enumerate(names)}
+        if any(str(n) not in position for n in self.columns_):
+            return None
+        index = np.asarray([position[str(n)] for n in self.columns_])
+        return (lambda values: values[index]), [str(n) for n in self.columns_]
+
     def transform(self, X):
         """Return the selected columns of ``X`` (a DataFrame)."""
         check_is_fitted(self)
@@ -196,6 +224,31 @@ class WeightColumns(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
             assigned |= hits
         self.weights_ = weights
         return self
+
+    def row_transform(self, names):
+        """This fitted step on one row, in numpy: the streaming row hook.
+
+        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
+        pipeline's steps instead of calling ``transform`` on one-row frames
+        (whose checks cost more than the arithmetic), and trusts them once
+        they gave ``transform``'s values.
+
+        Parameters
+        ----------
+        names : list of str
+            The columns of the input rows.
+
+        Returns
+        -------
+        hook : tuple or None
+            ``(function, output names)``: ``function`` maps a float64 row in
+            the order of ``names`` to a new row (or None: a row only
+            ``transform`` can report on); None where the columns are not
+            those of fit.
+        """
+        check_is_fitted(self)
+        weights = self.weights_
+        return (lambda values: values * weights), [str(n) for n in names]
 
     def transform(self, X):
         """``X`` with each column multiplied by its weight."""

@@ -298,6 +298,50 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
             self.fill, self.fill
         )
 
+    def row_transform(self, names):
+        """This fitted step on one row, in numpy: the streaming row hook.
+
+        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
+        pipeline's steps instead of calling ``transform`` on one-row frames
+        (whose checks cost more than the arithmetic), and trusts them once
+        they gave ``transform``'s values.
+
+        Parameters
+        ----------
+        names : list of str
+            The columns of the input rows.
+
+        Returns
+        -------
+        hook : tuple or None
+            ``(function, output names)``: ``function`` maps a float64 row in
+            the order of ``names`` to a new row (or None: a row only
+            ``transform`` can report on); None where the columns are not
+            those of fit.
+        """
+        check_is_fitted(self)
+        position = {str(n): i for i, n in enumerate(names)}
+        out = [str(n) for n in self.columns_]
+        if any(n not in position for n in out):
+            return None
+        index = np.asarray([position[n] for n in out])
+        beams = []
+        for topic in self._steps():
+            kept = {str(b) for b in self.beams_[topic]}
+            where = np.asarray([i for i, n in enumerate(out) if n in kept])
+            lo, hi = self.range_limits_[topic]
+            beams.append((where, lo, hi, self._fill_value(topic)))
+
+        def row(values):
+            values = values[index]  # a new array: the caller's stays
+            for where, lo, hi, fill in beams:
+                readings = values[where]
+                readings[invalid_ranges(readings, lo, hi)] = fill
+                values[where] = readings
+            return values
+
+        return row, out
+
     def transform(self, X):
         """Keep every k-th beam and replace invalid readings.
 

@@ -147,6 +147,58 @@ class QuatToYaw(FrameTransformerMixin, BaseEstimator):
         )
         return self
 
+    def row_transform(self, names):
+        """This fitted step on one row, in numpy: the streaming row hook.
+
+        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
+        pipeline's steps instead of calling ``transform`` on one-row frames
+        (whose checks cost more than the arithmetic), and trusts them once
+        they gave ``transform``'s values.
+
+        Parameters
+        ----------
+        names : list of str
+            The columns of the input rows.
+
+        Returns
+        -------
+        hook : tuple or None
+            ``(function, output names)``: ``function`` maps a float64 row in
+            the order of ``names`` to a new row (or None: a row only
+            ``transform`` can report on); None where the columns are not
+            those of fit.
+        """
+        check_is_fitted(self)
+        position = {str(n): i for i, n in enumerate(names)}
+        out = [str(n) for n in self.columns_]
+        sources = {}
+        for topic in self.topics:
+            q = quaternion_columns(topic)
+            if any(c not in position for c in q):
+                return None
+            sources[column(topic, "yaw")] = np.asarray([position[c] for c in q])
+        keep = np.asarray([position.get(n, -1) for n in out])
+        yaws = [(i, sources[n]) for i, n in enumerate(out) if n in sources]
+        if len(yaws) != len(sources) or (keep[[i for i, _ in yaws]] != -1).any():
+            return None
+        degrees = self.degrees
+
+        def row(values):
+            out_values = values[np.maximum(keep, 0)]
+            for i, q_index in yaws:
+                # (4, 1): one-element arrays, as transform computes a row, so
+                # that the same vectorized loops give the same bits.
+                q = values[q_index][:, None]
+                if not np.isfinite(q).all() or not q.any():
+                    return None  # transform names the bad quaternion
+                yaw = quat_to_yaw(*q)
+                if degrees:
+                    yaw = wrap_angle(np.degrees(yaw), degrees=True)
+                out_values[i] = yaw[0]
+            return out_values
+
+        return row, out
+
     def transform(self, X):
         """Replace each topic's quaternion by its yaw.
 

@@ -287,6 +287,40 @@ class CmTokenizer(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         words = self._fit(X)
         return self._ids(words)
 
+    def row_transform(self, names):
+        """This fitted step on one row, in numpy: the streaming row hook.
+
+        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
+        pipeline's steps instead of calling ``transform`` on one-row frames
+        (whose checks cost more than the arithmetic), and trusts them once
+        they gave ``transform``'s values.
+
+        Parameters
+        ----------
+        names : list of str
+            The columns of the input rows.
+
+        Returns
+        -------
+        hook : tuple or None
+            ``(function, output names)``: ``function`` maps a float64 row in
+            the order of ``names`` to a new row (or None: a row only
+            ``transform`` can report on); None where the columns are not
+            those of fit.
+        """
+        check_is_fitted(self)
+
+        def row(values):
+            if not np.isfinite(values).all():
+                return None  # transform names the column
+            words, n_clipped = self._words(np.asarray(values, np.float64)[None, :])
+            self._warn_clipped(n_clipped, "transform")
+            ids = self._ids(words)
+            self._warn_unknown(ids == UNK_ID)
+            return ids[0]
+
+        return row, [str(n) for n in names]
+
     def transform(self, X):
         """Token ids of ``X``; words unseen in ``fit`` become ``UNK_ID``.
 
