@@ -122,7 +122,15 @@ LAYERS = (
     },
     {"preprocessing", "odometry", "nn", "filters", "io", "datasets", "metrics"},
     {"scan_matching", "motion", "localization"},
-    {"pipelines", "_model", "_relative", "_streaming", "persistence", "config"},
+    {
+        "pipelines",
+        "_model",
+        "_relative",
+        "_stream_rows",
+        "_streaming",
+        "persistence",
+        "config",
+    },
     {"_presets"},
     {"experiment", "report", "plotting", "cli", "ros"},
 )
