@@ -204,7 +204,6 @@ class PoseNode:
         scan = getattr(getattr(tracker, "matcher_", None), "scan_", None)
         if trained and scan in self.geometry:
             self.geometry[scan] = tuple(float(trained[k]) for k in _GEOMETRY)
-        self.odometry = [t for t in self.estimator.topics_ if t not in self.lasers]
         self.last_stamp: dict[str, float] = {}
         self.waiting: dict[float, tuple] = {}  # scan stamp -> (ROS stamp, receipt)
         self.warned: set = set()
