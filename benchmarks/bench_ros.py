@@ -45,6 +45,13 @@ from seq2seq_pose.datasets import load_mit_csail, split_recording
 from seq2seq_pose.io import pose_frame_of, read_bag
 
 TOOLS = ("rosmaster", "rosbag")
+PROBE = """
+from seq2seq_pose.ros import RosUnavailable, import_ros
+try:
+    import_ros()
+except RosUnavailable as exc:
+    raise SystemExit(str(exc))
+"""
 POSE_TOPIC = "/seq2seq_pose/pose"
 
 
@@ -55,7 +62,7 @@ def ros_missing() -> str | None:
         return f"no {', '.join(missing)} on PATH (apt-get install ros-core ...)"
     # In a child process: importing ROS extends sys.path, which this one keeps.
     done = subprocess.run(
-        [sys.executable, "-c", "from seq2seq_pose.ros import import_ros; import_ros()"],
+        [sys.executable, "-c", PROBE],
         capture_output=True,
         text=True,
         timeout=120,

@@ -226,11 +226,11 @@ def test_the_cli_runs_the_node(tmp_path):
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench_ros  # noqa: E402
 
-WHY_NOT = bench_ros.ros_missing()
 
-
-@pytest.mark.skipif(WHY_NOT is not None, reason=f"ROS 1 not available: {WHY_NOT}")
 def test_the_node_under_a_real_master_publishes_the_offline_poses(tmp_path):
+    why_not = bench_ros.ros_missing()  # here, not at collection: it runs Python
+    if why_not is not None:
+        pytest.skip(f"ROS 1 not available: {why_not}")
     offset, window = 255.0, 60.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DataWarning)
