@@ -198,6 +198,8 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in SUBCOMMANDS:
         add(sub)
+    # Parsed by seq2seq_pose.ros (see main), with ROS's _param:= and remappings.
+    sub.add_parser("ros", help="run the ROS 1 node of a model", add_help=False)
     return parser
 
 
@@ -709,6 +711,11 @@ def main(argv=None) -> int:
     # Spinning OpenMP threads slow torch down many times on small shared CPUs
     # (a robot's computer); only effective before torch is first imported.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["ros"]:  # its own options and ROS's name:=value arguments
+        from .ros import main as ros_main
+
+        return ros_main(argv[1:])
     args = _build_parser().parse_args(argv)
     shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
