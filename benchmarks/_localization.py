@@ -14,14 +14,19 @@ holds only its first pose (the known start), and is scored there once:
   the true pose of a test run on another path.
 
 Methods: ``make_model(preset="best")`` (the recommended configuration, with
-what it selected by time-series CV on the training span) and each of its
-candidates forced alone (``pose__candidates=[name]``; the matcher settings
-are still chosen on the training span), including scan matching alone — the
-scan-to-local-map registration on small_gicp with no learning, the peer —
-and its GICP variant; on MIT CSAIL also ``make_model(preset="thesis")``, the
-faithful networks. Beside the relation error, the ATE against the dense
-target (no alignment, from the same start) keeps what the relation error
-averages away: one failed registration turns the rest of the run.
+what it selected or fused by time-series CV on the training span) and each
+of its candidates forced alone (``pose__candidates=[name]``; the matcher
+settings are still chosen on the training span), including scan matching
+alone and its GICP variant; two peers with no training: the toolkit's own
+pose graph fitted without ground truth (``graph (untrained)``: odometry,
+scan matching and loop closures with default noise, no map) and KISS-ICP
+(pip ``kiss-icp``; scans as z = 0 clouds, voxel 0.1 m, max range 30 m, no
+deskew, the odometry increment written into ``last_delta`` before each
+frame as its prediction); on MIT CSAIL also ``make_model(preset="thesis")``,
+the faithful networks. Beside the relation error (also per time gap between
+the two poses of a relation, ``by_gap``), the ATE against the dense target
+(no alignment, from the same start) keeps what the relation error averages
+away: one failed registration turns the rest of the run.
 """
 
 from __future__ import annotations
@@ -47,11 +52,19 @@ PUBLISHED = {  # Kümmerle et al. 2009, Table 1 (full run, all relations; not re
 }
 # Each candidate alone, but the odometry ("raw odometry" is scored directly),
 # and the matcher with small_gicp's GICP in place of its point-to-point ICP.
+UNTRAINED = "graph (untrained)"
+KISS = "KISS-ICP (odometry prediction)"
 METHODS = (
     "make_model preset=best",
     *(c for c in CANDIDATES if c != "odometry"),
     "scan matching (GICP)",
+    UNTRAINED,
+    KISS,
 )
+# --quick: the recommended model and the peers only.
+QUICK_METHODS = ("make_model preset=best", "scan matching", UNTRAINED, KISS)
+GAPS = (("<1s", 0.0, 1.0), ("1-10s", 1.0, 10.0), ("10-100s", 10.0, 100.0))
+GAPS = (*GAPS, (">=100s", 100.0, np.inf))
 
 
 def _blind(recording: dict) -> dict:
@@ -71,18 +84,79 @@ THESIS = "make_model preset=thesis"
 def _model(train: dict, method: str):
     if method == THESIS:  # the faithful networks, absolute poses
         return make_model(train, preset="thesis", random_state=0)
+    if method == UNTRAINED:  # no ground truth: default noise, no map
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return make_model(
+                {k: v for k, v in train.items() if k != "ground_truth"},
+                preset="best",
+            )
     model = make_model(train, preset="best")
     if method == "make_model preset=best":
         return model
     if method == "scan matching (GICP)":
-        matchers = [m.set_params(registration="GICP") for m in model.pose.matcher]
+        matchers = [
+            (n, m.set_params(registration="GICP")) for n, m in model.pose.matchers
+        ]
         return model.set_params(
-            pose__candidates=["scan matching"], pose__matcher=matchers
+            pose__candidates=["scan matching"], pose__matchers=matchers
         )
     return model.set_params(pose__candidates=[method])
 
 
+def _kiss_icp(test: dict):
+    """KISS-ICP on the test span, the odometry increment as its prediction."""
+    import pandas as pd
+    from kiss_icp.config import KISSConfig
+    from kiss_icp.kiss_icp import KissICP
+
+    from seq2seq_pose import SyncTopics
+    from seq2seq_pose.localization import odometry_poses
+
+    frame = SyncTopics(reference="scan", method="linear").fit_transform(
+        {t: test[t] for t in ("scan", "odom")}
+    )
+    attrs = frame.attrs["laser"]["scan"]
+    ranges = frame.filter(like="scan.range_").to_numpy(float)
+    angles = attrs["angle_min"] + attrs["angle_increment"] * np.arange(ranges.shape[1])
+    config = KISSConfig()
+    config.data.max_range, config.data.deskew = 30.0, False
+    config.mapping.voxel_size = 0.1
+    icp = KissICP(config)
+    odom = geometry.increments(odometry_poses(frame))
+    poses = np.empty((len(frame), 3))
+    for k in range(len(frame)):
+        ok = np.isfinite(ranges[k]) & (ranges[k] > attrs["range_min"])
+        ok &= ranges[k] < min(30.0, attrs["range_max"])
+        r = ranges[k][ok]
+        cloud = np.column_stack([r * np.cos(angles[ok]), r * np.sin(angles[ok]), 0 * r])
+        delta = np.eye(4)
+        m = geometry.to_matrix(odom[k])
+        delta[:2, :2], delta[:2, 3] = m[:2, :2], m[:2, 2]
+        icp.last_delta = delta  # the odometry's prediction of this frame
+        icp.register_frame(cloud, np.zeros(len(cloud)))
+        pose = icp.last_pose
+        poses[k] = [pose[0, 3], pose[1, 3], np.arctan2(pose[1, 0], pose[0, 0])]
+    start = test["ground_truth"][["x", "y", "yaw"]].to_numpy()[0]
+    poses = geometry.integrate(start, geometry.increments(poses))
+    return pd.DataFrame(
+        {
+            "stamp": frame["stamp"].to_numpy(),
+            "x": poses[:, 0],
+            "y": poses[:, 1],
+            "yaw": poses[:, 2],
+        }
+    )
+
+
 def _fit_predict(train: dict, test: dict, method: str) -> tuple:
+    if method == KISS:
+        start = time.perf_counter()
+        poses = _kiss_icp(test)
+        predict_s = time.perf_counter() - start
+        info = {"fit_s": 0.0, "predict_s": round(predict_s, 2)}
+        info["ms_per_scan"] = round(1e3 * predict_s / max(len(poses), 1), 3)
+        return poses, {**info, "selected": "n/a (no training)"}
     model = _model(train, method)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -90,7 +164,11 @@ def _fit_predict(train: dict, test: dict, method: str) -> tuple:
         model.fit(train)
         fit_s = time.perf_counter() - start
         start = time.perf_counter()
-        poses = model.predict(_blind(test))
+        first = test["ground_truth"][["x", "y", "yaw"]].to_numpy()[0]
+        if method == UNTRAINED:  # from the known start, like the others
+            poses = model.predict(_blind(test), start=first)
+        else:
+            poses = model.predict(_blind(test))
         predict_s = time.perf_counter() - start
     info = {
         "fit_s": round(fit_s, 2),
@@ -105,7 +183,7 @@ def _fit_predict(train: dict, test: dict, method: str) -> tuple:
 
 def _online_latency(model, test: dict) -> dict:
     """p50 / p99 of one ``PoseTracker.stream`` update per test scan (1 thread)."""
-    from seq2seq_pose.scan_matching import odometry_poses
+    from seq2seq_pose.localization import odometry_poses
 
     frame = model.sync_.transform({t: test[t] for t in model.inputs_})
     laser = model.inputs_[0]
@@ -135,11 +213,23 @@ def _relations(poses, relations) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         err = metrics.relation_error(poses, inside, missing="skip", degrees=False)
+        gap = (inside["t2"] - inside["t1"]).abs()
+        by_gap = {}
+        for label, lo, hi in GAPS:
+            part = inside[(gap >= lo) & (gap < hi)]
+            if len(part):
+                e = metrics.relation_error(poses, part, missing="skip", degrees=True)
+                by_gap[label] = {
+                    "n": int(e.count),
+                    "trans_m": round(e.trans_mean, 4),
+                    "rot_deg": round(float(e.rot_mean), 3),
+                }
     return {
         "rel_trans_m": err.trans_mean,
         "rel_trans_std_m": err.trans_std,
         "rel_rot_deg": float(np.degrees(err.rot_mean)),
         "n_rel": int(err.count),
+        "by_gap": by_gap,
     }
 
 
@@ -294,14 +384,18 @@ def section(settings, trajectories=None) -> dict:
     """All data sets of the mode: tiny (tests) runs the room only, briefly."""
     if settings.mode == "tiny":
         return {"room": room(30.0, settings.seed, ("make_model preset=best",))}
-    duration = 600.0 if settings.mode == "full" else 300.0
+    full = settings.mode == "full"
+    duration = 600.0 if full else 300.0
+    methods = METHODS if full else QUICK_METHODS
     return {
-        "intel": freiburg("intel", trajectories=trajectories),
+        "intel": freiburg("intel", methods, trajectories=trajectories),
         # The thesis networks on MIT CSAIL only: on Intel's 8169 training
         # scans their fit alone takes over 10 minutes here.
         "mit_csail": freiburg(
-            "mit_csail", (*METHODS, THESIS), trajectories=trajectories
+            "mit_csail",
+            (*methods, THESIS) if full else methods,
+            trajectories=trajectories,
         ),
         "optiodom": optiodom(),
-        "room": room(duration, settings.seed),
+        "room": room(duration, settings.seed, [m for m in methods if m != KISS]),
     }

@@ -260,8 +260,9 @@ def _node_transforms(path: Path):
 
 
 def compare(model, result, start) -> dict:
-    """The node's poses against the offline ``predict`` of the played scans."""
-    offline = model.predict(result["played"], start=start)
+    """The node's poses against the offline ``predict`` of the played scans
+    (each as the graph had it at its time, as published online)."""
+    offline = model.predict(result["played"], start=start, smooth=False)
     online = result["poses"]
     n = min(len(offline), len(online))
     same_stamps = np.array_equal(

@@ -348,7 +348,7 @@ class PoseModel(BaseEstimator):
         )
 
     def predict(
-        self, X, *, chunk_size=5000, progress=False, start=None
+        self, X, *, chunk_size=5000, progress=False, start=None, smooth=True
     ) -> pd.DataFrame:
         """Poses for every reference stamp of a recording.
 
@@ -374,6 +374,12 @@ class PoseModel(BaseEstimator):
             frame of the training targets; None takes it from the recording's
             ground truth (:meth:`start_pose`). A model of absolute poses (the
             thesis networks) has no use for it, and refuses it.
+        smooth : bool, default=True
+            For a pose graph (``make_model(preset="best")``): every pose as
+            the graph has it at the end of the recording (loop closures
+            correct the poses before them); False gives each pose as the
+            graph had it at its own time, what a stream (a ROS node)
+            publishes online. Other models ignore it.
 
         Returns
         -------
@@ -415,7 +421,9 @@ class PoseModel(BaseEstimator):
             frame = sync.transform(topics)
             if start is None:
                 start = self.start_pose(rec, frame[STAMP].iloc[0])
-            poses = self.pose_.predict(frame, start=start)
+            poses = self.pose_.predict(
+                frame, start=start, **_smooth(self.pose_, smooth)
+            )
             return pd.DataFrame(
                 {
                     STAMP: frame[STAMP].to_numpy(),
@@ -563,6 +571,14 @@ def _laser_changes(fitted, rec, topics) -> list[str]:
                 continue
             changes.append(f"laser {topic!r} {key} {a} -> {b}")
     return changes
+
+
+def _smooth(estimator, smooth: bool) -> dict:
+    """``smooth=`` for the estimators whose predict takes it (PoseTracker)."""
+    import inspect
+
+    takes = "smooth" in inspect.signature(estimator.predict).parameters
+    return {"smooth": bool(smooth)} if takes else {}
 
 
 def _from_start(estimator) -> bool:

@@ -166,8 +166,7 @@ def make_model(recording, preset="best", *, ground_truth=None, random_state=None
 
 
 def _best(rec, laser, odom, truth) -> PoseModel:
-    from .localization import PoseTracker
-    from .scan_matching import ScanMatcher
+    from .localization import PoseTracker, ScanMatcher
 
     if laser is None:
         # No laser: the odometry, or its calibration where it validates.

@@ -28,8 +28,8 @@ from sklearn.utils.validation import check_is_fitted
 from . import geometry
 from .base import FrameTransformerMixin
 from .exceptions import RecordingError
+from .localization._front_end import INCREMENT_FIELDS, _beams
 from .recording import LASER_PREFIX, column, laser_topics, synced_poses
-from .scan_matching import INCREMENT_FIELDS, _beams
 
 __all__ = ["MotionFeatures", "motion_targets"]
 

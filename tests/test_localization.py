@@ -222,7 +222,9 @@ def test_pose_tracker_prefers_matching_over_drifting_odometry(run, frame):
     tracker = PoseTracker(
         matcher=ScanMatcher(scan="scan", mount=mount),
         candidates=["odometry", "scan matching"],
-        horizons=(1.0, 5.0),
+        # where the drift shows (at 1 s the simulated odometry's translation
+        # is still better than the matcher's, and do-no-harm would keep it)
+        horizons=(5.0, 10.0),
     ).fit(X, y)
     assert tracker.selected_ == "scan matching"
     assert set(tracker.cv_results_) == {"odometry", "scan matching"}
@@ -347,7 +349,7 @@ def test_make_model_defaults_to_the_recommended_preset(run):
         ("no_laser", {"preset": "thesis"}, "no laser topic"),
         ("ok", {"preset": "magic"}, "preset must be one of"),
         ("ok", {"ground_truth": "mocap"}, "not a topic"),
-        ("no_truth", {"preset": "best"}, "no 'ground_truth' topic"),
+        ("no_truth", {"preset": "thesis"}, "no 'encoders' or 'ground_truth' topic"),
     ],
 )
 def test_make_model_bad_input_is_named(run, recording, kwargs, message):

@@ -18,6 +18,7 @@ from ._graph import PoseGraph
 from ._loops import LOOP_DEFAULTS, LoopCloser
 from ._noise import (
     DEFAULT_NOISE,
+    fit_anchor_noise,
     fit_motion_noise,
     fit_noise_models,
     fit_pose_noise,
@@ -44,6 +45,7 @@ __all__ = [
     "ScanToMap",
     "TrackerStream",
     "anchor_spacing",
+    "fit_anchor_noise",
     "fit_motion_noise",
     "fit_noise_models",
     "fit_pose_noise",

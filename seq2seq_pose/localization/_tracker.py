@@ -15,6 +15,7 @@ best source, it stays. ``docs/localization.md`` explains the choices.
 
 from __future__ import annotations
 
+import copy
 import time
 from numbers import Integral, Real
 
@@ -29,7 +30,7 @@ from .. import geometry
 from .._compat import NewParametersLoadAsDefaults
 from .._warnings import warn
 from ..exceptions import DataWarning, ParameterError, RecordingError
-from ..recording import STAMP, motion_between
+from ..recording import LASER_ATTRS, STAMP, motion_between
 from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
@@ -458,12 +459,13 @@ class PoseTracker(
                 for h in judged
             )
         harmless = [c for c in options if self.cv_results_[c]["harmless"]]
-        if not harmless:  # only when the odometry itself is not a candidate
-            warn(
-                "PoseTracker: no candidate is as good as the raw odometry at every "
-                "horizon of the validation folds; keeping the best score",
-                DataWarning,
-            )
+        if not harmless:  # the odometry is no candidate
+            if len(options) > 1:
+                warn(
+                    "PoseTracker: no candidate is as good as the raw odometry at "
+                    "every horizon of the validation folds; keeping the best score",
+                    DataWarning,
+                )
             harmless = list(options)
         # Ties go to the earlier (simpler) candidate: odometry first.
         return min(harmless, key=lambda c: self.cv_results_[c]["score"])
@@ -553,10 +555,11 @@ class PoseTracker(
             raise RecordingError(
                 f"PoseTracker.predict: start pose {start} is not finite"
             )
-        data = self._data(X, self.matcher_)
+        matcher, method = self._for_laser(X)
+        data = self._data(X, matcher)
         rows = np.arange(len(X))
-        if isinstance(self.method_, GraphCandidate):
-            poses = self.method_.poses(data, rows, start, smooth=smooth)
+        if isinstance(method, GraphCandidate):
+            poses = method.poses(data, rows, start, smooth=smooth)
             if not np.isfinite(poses).all():
                 warn(
                     "PoseTracker: the pose graph gave non-finite poses (a "
@@ -565,7 +568,30 @@ class PoseTracker(
                 )
                 poses = geometry.integrate(start, data["odom"])
             return poses
-        return self.method_.poses(data, rows, start)
+        return method.poses(data, rows, start)
+
+    def _for_laser(self, X):
+        """The matcher and candidate for ``X``'s laser: as fitted, or, where the
+        laser differs from the training laser, a matcher refitted on its
+        geometry and the candidate without the map of the training span."""
+        matcher = self.matcher_
+        if matcher is None:
+            return None, self.method_
+        changes = _laser_changes(matcher, X, self.feature_names_in_)
+        if not changes:
+            return matcher, self.method_
+        warn(
+            f"PoseTracker: laser {matcher.scan_!r} differs from the training laser "
+            f"({'; '.join(changes)}): the scan matching and the pose graph work "
+            "on its own geometry; the map of the training span is not used",
+            DataWarning,
+        )
+        refit = clone(matcher).fit(X)
+        method = copy.copy(self.method_)
+        method.points = None
+        if isinstance(method, GraphCandidate):
+            method.use_map = False
+        return refit, method
 
     def stream(self, start):
         """An online tracker: one scan and odometry pose in, one pose out.
@@ -591,6 +617,23 @@ class PoseTracker(
         tags.input_tags.two_d_array = False
         tags.target_tags.multi_output = True
         return tags
+
+
+def _laser_changes(matcher, X, fitted_columns) -> list[str]:
+    """How the laser of ``X`` differs from the one ``matcher`` was fitted on."""
+    now = X.attrs.get("laser", {}).get(matcher.scan_, {})
+    changes = [
+        f"{key} {matcher.geometry_[key]:g} -> {now[key]:g}"
+        for key in LASER_ATTRS
+        if key in now
+        and key in matcher.geometry_
+        and not np.isclose(now[key], matcher.geometry_[key], rtol=1e-9, atol=0)
+    ]
+    before = len(_beams(fitted_columns, matcher.scan_))
+    after = len(_beams(X.columns, matcher.scan_))
+    if before != after:
+        changes.append(f"beams {before} -> {after}")
+    return changes
 
 
 def _fold_summary(folds) -> dict:
