@@ -364,7 +364,7 @@ def _fit(args) -> int:
     from .config import load_config
     from .io import attach_ground_truth, check_overlap, scan_span
     from .persistence import save_model
-    from .report import training_fit_line
+    from .report import horizon_lines, training_fit_line
 
     _check_window_args(args)
     config = load_config(args.config) if args.config else None
@@ -401,6 +401,8 @@ def _fit(args) -> int:
     selected = _selected(model)
     if selected is not None:
         print(f"preset {args.preset}: selected {selected}")
+    for line in horizon_lines(getattr(model, "pose_", None)):
+        print(line)
     if source:
         print(training_fit_line(model, recording))
     metadata = {
@@ -425,8 +427,12 @@ def _training_target(recording: dict, args, config) -> str:
     for topic in ("ground_truth", "encoders"):
         if topic in recording:
             return topic
+    if args.preset == "best":
+        # No ground truth: the untrained localization (make_model says so).
+        return None
     raise CommandError(
-        f"{args.bag}: no ground truth (no ground_truth or encoders topic; topics: "
+        f"{args.bag}: no ground truth for preset {args.preset!r} (no ground_truth "
+        f"or encoders topic; topics: "
         f"{sorted(recording)}): give --ground-truth (a corrected CARMEN log, a "
         "TUM file, a pose CSV or a topic name)"
     )

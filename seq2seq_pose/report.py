@@ -151,6 +151,60 @@ def format_truth_figures(rows: list[dict]) -> str:
     )
 
 
+def horizon_lines(tracker) -> list[str]:
+    """What ``seq2seq-pose fit`` prints of a fitted PoseTracker's validation:
+    the kept candidate's error beside the raw odometry's per time horizon,
+    and a warning line where it is not better.
+
+    Examples
+    --------
+    >>> class Fitted:
+    ...     fit_summary_ = {"selected": "graph (wide)", "by_horizon": {
+    ...         1.0: {"trans_m": 0.02, "rot_deg": 0.5, "odometry_trans_m": 0.03,
+    ...               "odometry_rot_deg": 0.4}}}
+    >>> print("\n".join(horizon_lines(Fitted())))
+    validation (time-series CV on the training span), graph (wide) vs raw odometry:
+      1 s: 0.020 m, 0.50 deg vs 0.030 m, 0.40 deg
+    warning: graph (wide) is not better than the raw odometry at 1 s (rotation)
+    """
+    summary = getattr(tracker, "fit_summary_", None) or {}
+    table = summary.get("by_horizon")
+    if not table:
+        return []
+    kept = summary["selected"]
+    lines = [
+        f"validation (time-series CV on the training span), {kept} vs raw odometry:"
+    ]
+    worse = []
+    for h, row in table.items():
+        lines.append(
+            f"  {h:g} s: {row['trans_m']:.3f} m, {row['rot_deg']:.2f} deg vs "
+            f"{row['odometry_trans_m']:.3f} m, {row['odometry_rot_deg']:.2f} deg"
+        )
+        parts = [
+            what
+            for what, a, b in (
+                ("translation", row["trans_m"], row["odometry_trans_m"]),
+                ("rotation", row["rot_deg"], row["odometry_rot_deg"]),
+            )
+            if a > b
+        ]
+        if parts and kept != "odometry":
+            worse.append(f"{h:g} s ({', '.join(parts)})")
+    if worse:
+        lines.append(
+            f"warning: {kept} is not better than the raw odometry at "
+            f"{'; '.join(worse)}"
+        )
+    if "validation_loops" in summary and kept.startswith("graph"):
+        lines.append(
+            f"loop closures verified in the validation folds: "
+            f"{summary['validation_loops']} (none is fine: a run that does not "
+            "come back to a place has none)"
+        )
+    return lines
+
+
 def training_fit_line(model, recording: dict) -> str:
     """The line ``seq2seq-pose fit`` prints on how a fitted model fits its
     training recording (see :func:`~seq2seq_pose.metrics.training_figures`),
