@@ -162,7 +162,8 @@ def horizon_lines(tracker) -> list[str]:
     ...     fit_summary_ = {"selected": "graph (wide)", "by_horizon": {
     ...         1.0: {"trans_m": 0.02, "rot_deg": 0.5, "odometry_trans_m": 0.03,
     ...               "odometry_rot_deg": 0.4}}}
-    >>> print("\n".join(horizon_lines(Fitted())))
+    >>> for line in horizon_lines(Fitted()):
+    ...     print(line)
     validation (time-series CV on the training span), graph (wide) vs raw odometry:
       1 s: 0.020 m, 0.50 deg vs 0.030 m, 0.40 deg
     warning: graph (wide) is not better than the raw odometry at 1 s (rotation)
