@@ -121,6 +121,7 @@ LAYERS = (
         "_atomic",
         "_compat",
         "_plain",
+        "_archive",
     },
     {"preprocessing", "odometry", "nn", "filters", "io", "datasets", "metrics"},
     {"scan_matching", "motion", "localization"},

@@ -98,11 +98,11 @@ def test_inner_schema_bombs_are_refused(model_file, tmp_path):
 
 
 def test_a_large_skops_schema_of_an_old_file_loads_when_trusted(tmp_path, monkeypatch):
-    from seq2seq_pose import persistence
+    from seq2seq_pose import _archive
 
     old = tmp_path / "old.s2sp"
     save_skops(SelectColumns(features=["odom.x"]), old)
-    monkeypatch.setattr(persistence, "MAX_SKOPS_SCHEMA_BYTES", 100)
+    monkeypatch.setattr(_archive, "MAX_SKOPS_SCHEMA_BYTES", 100)
     refused(old, "'schema.json' (inside model.skops)", "trusted=True")
     assert load_model(old, trusted=True).features == ["odom.x"]
 
