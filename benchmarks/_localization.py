@@ -218,11 +218,11 @@ def _relations(poses, relations) -> dict:
         for label, lo, hi in GAPS:
             part = inside[(gap >= lo) & (gap < hi)]
             if len(part):
-                e = metrics.relation_error(poses, part, missing="skip", degrees=True)
+                e = metrics.relation_error(poses, part, missing="skip", degrees=False)
                 by_gap[label] = {
                     "n": int(e.count),
                     "trans_m": round(e.trans_mean, 4),
-                    "rot_deg": round(float(e.rot_mean), 3),
+                    "rot_deg": round(float(np.degrees(e.rot_mean)), 3),
                 }
     return {
         "rel_trans_m": err.trans_mean,

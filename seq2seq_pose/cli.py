@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import PRESETS, __version__
-from .exceptions import ReaderError, Seq2SeqPoseError
+from .exceptions import Seq2SeqPoseError
 
 MODEL_FORMAT = "seq2seq_pose.PoseModel"
 GROUND_TRUTH_HELP = (
@@ -486,38 +486,14 @@ def _selected(model):
 
 
 # ------------------------------------------------------------------ predict
-def _load_bundle(path) -> dict:
-    """``{"model", "topics", "inputs"}`` of any model file ``save_model`` wrote."""
-    from . import PoseModel
-    from .persistence import load_model, read_metadata
-
-    path = Path(path)
-    # load_model names the cause: missing, a FIFO, a directory, unreadable ...
-    model = load_model(path)  # refuses pickles and untrusted classes
-    user = read_metadata(path).get("user") or {}
-    topics = user.get("topics")
-    if topics is not None and not (
-        isinstance(topics, dict)
-        and all(isinstance(v, str) for v in [*topics, *topics.values()])
-    ):
-        raise ReaderError(
-            f"{path}: metadata.json: user.topics must map topic names to topic "
-            f"names (text), got {str(topics)[:80]!r}"
-        )
-    if not isinstance(model, PoseModel):
-        raise CommandError(
-            f"{path}: holds a {type(model).__name__}, not a PoseModel; predict needs "
-            "a pose model"
-        )
-    return {"model": model, "topics": topics, "inputs": user.get("inputs")}
-
-
 def _predict(args) -> int:
     from .io import attach_ground_truth, write_poses
+    from .persistence import load_model_bundle
+    from .report import unmatched_note
 
     _check_window_args(args)
     out = _output(args.out, args.force)
-    bundle = _load_bundle(args.model)
+    bundle = load_model_bundle(args.model)
     recording = _read(args.bag, bundle.get("topics"))
     if args.ground_truth and args.start_pose is not None:
         raise CommandError("give --ground-truth or --start-pose, not both")
@@ -535,7 +511,7 @@ def _predict(args) -> int:
     # while this ran (another program, a second predict) is kept, exit 1.
     with _published(out):
         write_poses(out, poses, args.format, overwrite=args.force)
-    print(_unmatched_note(recording, poses, bundle), end="")
+    print(unmatched_note(recording, poses, bundle.get("inputs")), end="")
     span = (
         f", {poses['stamp'].iloc[-1] - poses['stamp'].iloc[0]:.1f} s"
         if len(poses)
@@ -543,36 +519,6 @@ def _predict(args) -> int:
     )
     print(f"poses: {out} ({len(poses)} poses{span}, {args.format})")
     return 0
-
-
-def _unmatched_note(recording: dict, poses, bundle) -> str:
-    """A line on the reference laser's messages that got no pose (those the
-    synchronization drops at the edges: stamped after the last, or before the
-    first, message of another input topic), or ``""``."""
-    stamps = poses["stamp"].to_numpy() if len(poses) else np.empty(0)
-    lasers = [k for k, f in recording.items() if "range_0000" in f.columns]
-    inputs = [k for k in (bundle.get("inputs") or recording) if k in recording]
-    for key in lasers:
-        laser = recording[key]["stamp"].to_numpy()
-        missing = laser[~np.isin(laser, stamps)]
-        if not 0 < 2 * missing.size < laser.size:  # not the reference laser
-            continue
-        reasons = []
-        for other in inputs:
-            t = recording[other]["stamp"].to_numpy()
-            if other == key or not len(t):
-                continue
-            after, before = int(np.sum(missing > t[-1])), int(np.sum(missing < t[0]))
-            if after:
-                reasons.append(f"{after} after the last {other!r} message")
-            if before:
-                reasons.append(f"{before} before the first {other!r} message")
-        why = f" (stamped {', '.join(reasons)})" if reasons else ""
-        return (
-            f"note: {missing.size} of {laser.size} {key!r} messages got no pose"
-            f"{why}: no motion to interpolate there\n"
-        )
-    return ""
 
 
 def _predicted(model, recording: dict, args):

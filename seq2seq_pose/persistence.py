@@ -78,7 +78,7 @@ from ._archive import (
 )
 from ._version import __version__
 from ._warnings import external_stacklevel
-from .exceptions import ReaderError
+from .exceptions import ParameterError, ReaderError
 
 FORMAT_VERSION = 2  # what save_model writes (1 where a model needs skops)
 
@@ -642,3 +642,38 @@ def _load_skops(path, payload: bytes, budget: _Budget, trusted: bool):
         raise ReaderError(
             f"cannot read model {path}: {type(exc).__name__}: {str(exc)[:200]}"
         ) from None
+
+
+def load_model_bundle(path) -> dict:
+    """``{"model", "topics", "inputs"}`` of a pose model's file: the model and
+    the topic names and inputs the command line saved beside it (what
+    ``seq2seq-pose predict`` reads).
+
+    Raises
+    ------
+    ReaderError
+        The file is not a model file, or its metadata's topics are not names.
+    ParameterError
+        It holds another estimator than a :class:`~seq2seq_pose.PoseModel`.
+    """
+    from ._model import PoseModel
+
+    path = Path(path)
+    # load_model names the cause: missing, a FIFO, a directory, unreadable ...
+    model = load_model(path)  # refuses pickles and untrusted classes
+    user = read_metadata(path).get("user") or {}
+    topics = user.get("topics")
+    if topics is not None and not (
+        isinstance(topics, dict)
+        and all(isinstance(v, str) for v in [*topics, *topics.values()])
+    ):
+        raise ReaderError(
+            f"{path}: metadata.json: user.topics must map topic names to topic "
+            f"names (text), got {str(topics)[:80]!r}"
+        )
+    if not isinstance(model, PoseModel):
+        raise ParameterError(
+            f"{path}: holds a {type(model).__name__}, not a PoseModel; predict needs "
+            "a pose model"
+        )
+    return {"model": model, "topics": topics, "inputs": user.get("inputs")}

@@ -203,8 +203,7 @@ def horizon_lines(tracker) -> list[str]:
             worse.append(f"{h:g} s ({', '.join(parts)})")
     if worse:
         lines.append(
-            f"warning: {kept} is not better than the raw odometry at "
-            f"{'; '.join(worse)}"
+            f"warning: {kept} is not better than the raw odometry at {'; '.join(worse)}"
         )
     if "validation_loops" in summary and kept.startswith("graph"):
         lines.append(
@@ -530,3 +529,34 @@ def write_report(result, out, *, overwrite: bool = False) -> Path:
     path = out / "report.md"
     write_text(path, "\n".join(lines), overwrite=overwrite, owner="write_report")
     return path
+
+
+def unmatched_note(recording: dict, poses, inputs=None) -> str:
+    """A line on the reference laser's messages that got no pose (those the
+    synchronization drops at the edges: stamped after the last, or before the
+    first, message of another input topic), or ``""``; ``inputs`` (None: every
+    topic) are the topics the model read."""
+    stamps = poses["stamp"].to_numpy() if len(poses) else np.empty(0)
+    lasers = [k for k, f in recording.items() if "range_0000" in f.columns]
+    inputs = [k for k in (inputs or recording) if k in recording]
+    for key in lasers:
+        laser = recording[key]["stamp"].to_numpy()
+        missing = laser[~np.isin(laser, stamps)]
+        if not 0 < 2 * missing.size < laser.size:  # not the reference laser
+            continue
+        reasons = []
+        for other in inputs:
+            t = recording[other]["stamp"].to_numpy()
+            if other == key or not len(t):
+                continue
+            after, before = int(np.sum(missing > t[-1])), int(np.sum(missing < t[0]))
+            if after:
+                reasons.append(f"{after} after the last {other!r} message")
+            if before:
+                reasons.append(f"{before} before the first {other!r} message")
+        why = f" (stamped {', '.join(reasons)})" if reasons else ""
+        return (
+            f"note: {missing.size} of {laser.size} {key!r} messages got no pose"
+            f"{why}: no motion to interpolate there\n"
+        )
+    return ""

@@ -415,13 +415,27 @@ def test_corrected_log_matching_no_scan(run_files, tmp_path, capsys):
 
 
 def test_recording_without_ground_truth(run_files, tmp_path, capsys):
+    # The recommended preset fits the untrained pose graph, and says so.
     model = tmp_path / "m.zip"
+    status, out, err = main(capsys, "fit", "--bag", run_files["bag"], "--model", model)
+    assert status == 0 and "untrained pose graph" in err, err
+    assert "selected graph without map" in out and model.exists()
+    poses = tmp_path / "p.csv"
+    status, out, err = main(
+        capsys, "predict", "--model", model, "--bag", run_files["bag"], "--out", poses
+    )
+    assert status == 0 and poses.exists(), err
+    # The thesis networks need targets: one line naming the way out.
+    thesis = tmp_path / "t.zip"
     one_line_error(
-        *main(capsys, "fit", "--bag", run_files["bag"], "--model", model)[::2],
+        *main(
+            capsys, "fit", "--bag", run_files["bag"], "--model", thesis,
+            "--preset", "thesis",
+        )[::2],
         "run.bag",
         "--ground-truth",
-    )
-    assert not model.exists()
+    )  # fmt: skip
+    assert not thesis.exists()
 
 
 def test_missing_files_name_themselves(run_files, tmp_path, capsys):
