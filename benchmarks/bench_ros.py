@@ -80,9 +80,7 @@ def fit_model(path: Path):
     # over the span once per setting (the full CV adds a minute, and the node
     # streams any candidate alike).
     model = make_model(train, preset="best")
-    model.set_params(
-        pose__candidates=["graph"], pose__matchers=model.pose.matchers[:1]
-    )
+    model.set_params(pose__candidates=["graph"], pose__matchers=model.pose.matchers[:1])
     model.fit(train)
     save_model(model, path, overwrite=True)
     return model, recording, test

@@ -567,7 +567,8 @@ def _laser_changes(fitted, rec, topics) -> list[str]:
         new = now.get(topic, {})
         for key in sorted(set(was) | set(new)):
             a, b = was.get(key), new.get(key)
-            if a is None or b is None or np.allclose(a, b, rtol=1e-9, atol=0):
+            # float32 in a bag, float64 in memory: the same laser
+            if a is None or b is None or np.allclose(a, b, rtol=1e-6, atol=1e-9):
                 continue
             changes.append(f"laser {topic!r} {key} {a} -> {b}")
     return changes

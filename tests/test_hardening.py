@@ -335,7 +335,11 @@ def test_ctrl_c_in_demo_and_predict_writes_nothing(tmp_path, monkeypatch, capsys
     class Model:
         predict = staticmethod(interrupted)
 
-    monkeypatch.setattr(cli, "_load_bundle", lambda path: {"model": Model()})
+    from seq2seq_pose import persistence
+
+    monkeypatch.setattr(
+        persistence, "load_model_bundle", lambda path: {"model": Model()}
+    )
     monkeypatch.setattr(cli, "_read", lambda path, topics=None: {})
     out = tmp_path / "poses.csv"
     args = ["predict", "--model", "m", "--bag", "b", "--out", str(out)]
@@ -405,9 +409,9 @@ def skops_file(tmp_path):
 
 
 def test_payload_bomb_is_refused_before_inflating(model_file, tmp_path, monkeypatch):
-    from seq2seq_pose import persistence
+    from seq2seq_pose import _archive
 
-    monkeypatch.setattr(persistence, "TOTAL_FLOOR", 8 << 20)
+    monkeypatch.setattr(_archive, "TOTAL_FLOOR", 8 << 20)
     bomb = rewrite(model_file, tmp_path / "b.s2sp", {"arrays/0.npy": bytes(64 << 20)})
     assert bomb.stat().st_size < 1 << 20
     refused(bomb, "inflate to", "in all", "zip bomb")
@@ -420,21 +424,21 @@ def test_metadata_bomb_is_refused(model_file, tmp_path):
 
 
 def test_bomb_inside_the_skops_payload_is_refused(skops_file, tmp_path, monkeypatch):
-    from seq2seq_pose import persistence
+    from seq2seq_pose import _archive
 
-    monkeypatch.setattr(persistence, "TOTAL_FLOOR", 8 << 20)
+    monkeypatch.setattr(_archive, "TOTAL_FLOOR", 8 << 20)
     inner = zipped({"schema.json": b"{}", "a.npy": bytes(64 << 20)})
     bomb = rewrite(skops_file, tmp_path / "b.s2sp", {"model.skops": inner})
     refused(bomb, "inside model.skops", "in all")
 
 
 def test_member_size_cap(model_file, skops_file, tmp_path, monkeypatch):
-    from seq2seq_pose import persistence
+    from seq2seq_pose import _archive
 
-    monkeypatch.setattr(persistence, "MAX_SCHEMA_BYTES", 100)
+    monkeypatch.setattr(_archive, "MAX_SCHEMA_BYTES", 100)
     refused(model_file, "'model.json'", "more than the 0.0 MiB")
     monkeypatch.undo()
-    monkeypatch.setattr(persistence, "MAX_MEMBER_BYTES", 100)
+    monkeypatch.setattr(_archive, "MAX_MEMBER_BYTES", 100)
     refused(skops_file, "'model.skops'", "more than the 0.0 MiB")
 
 

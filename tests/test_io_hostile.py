@@ -114,6 +114,8 @@ def test_long_lines_and_blank_lines(tmp_path):
 def test_gzip_bomb_memory_in_a_fresh_process(tmp_path, kind):
     """Peak memory of refusing a 2 GiB bomb stays far below 600 MB."""
     path = bomb(tmp_path / "run.log.gz", BOMBS[kind][0], 2 << 30)
+    # The peak of the child's own memory (VmHWM: reset by exec, unlike
+    # ru_maxrss, which counts the forked image of a large test worker).
     code = textwrap.dedent(
         f"""
         from seq2seq_pose import ReaderError
@@ -122,17 +124,19 @@ def test_gzip_bomb_memory_in_a_fresh_process(tmp_path, kind):
             read_recording({str(path)!r})
         except ReaderError as exc:
             print(exc)
+        for line in open("/proc/self/status"):
+            if line.startswith("VmHWM:"):
+                print("peak", line.split()[1])
         """
     )
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    proc = subprocess.Popen(
-        [sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env
     )
-    out = proc.stdout.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
+    out = proc.stdout
     assert proc.returncode == 0 and "run.log.gz" in out, out
-    assert usage.ru_maxrss < 600 * 1024, usage.ru_maxrss  # KiB
+    peak = [int(ln.split()[1]) for ln in out.splitlines() if ln.startswith("peak ")]
+    assert peak and peak[0] < 600 * 1024, out  # KiB
 
 
 @given(bomb=gzip_bomb(min_inflated=2 * SMALL_FLOOR))

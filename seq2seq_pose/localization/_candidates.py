@@ -1,5 +1,6 @@
-"""The single-source candidates of :class:`~.PoseTracker`: one way each to get
-the increments of a run (the fused one is :mod:`._fusion`'s graph)."""
+"""The single-source candidates of the tracker
+(:class:`~seq2seq_pose.localization.PoseTracker`): one way each to get the
+increments of a run (the fused one is the graph of :mod:`._fusion`)."""
 
 from __future__ import annotations
 

@@ -325,7 +325,8 @@ class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstima
             ``match`` ``(n, 3)`` increments, ``inliers`` ``(n,)``, ``ok``
             ``(n,)`` bool, and each trusted row's ``anchor`` (the row of its
             keyframe, -1 where untrusted) and ``anchor_motion`` ``(n, 3)``
-            (from that keyframe, see :class:`~._registration.ScanToLocalMap`).
+            (from that keyframe, see
+            :class:`~seq2seq_pose.localization.ScanToLocalMap`).
         """
         check_is_fitted(self)
         ranges_cols = _beams(X.columns, self.scan_)

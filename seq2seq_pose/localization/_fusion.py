@@ -10,7 +10,7 @@ models learned on the training span (:mod:`._noise`):
 - a unary factor per row from the registration of the scan to the map of
   the training span (its scans at their target poses), where trusted,
 - a between-factor per verified loop closure inside the run
-  (:class:`~._loops.LoopCloser`).
+  (:class:`~seq2seq_pose.localization.LoopCloser`).
 
 :class:`FusionRun` adds one row at a time (iSAM2), so the stream and the
 offline prediction run the same updates: online each row gets the estimate
@@ -146,7 +146,7 @@ class FusionRun:
 
 
 class GraphCandidate:
-    """The ``"graph"`` candidate of :class:`~.PoseTracker` (see the module).
+    """The ``"graph"`` candidate of the tracker (see the module).
 
     ``fit(data, truth, rows)`` learns the noise of the odometry and of the
     matcher on ``rows`` and builds the map of their scans; ``poses(data,

@@ -627,7 +627,8 @@ def _laser_changes(matcher, X, fitted_columns) -> list[str]:
         for key in LASER_ATTRS
         if key in now
         and key in matcher.geometry_
-        and not np.isclose(now[key], matcher.geometry_[key], rtol=1e-9, atol=0)
+        # float32 in a bag, float64 in memory: the same laser
+        and not np.isclose(now[key], matcher.geometry_[key], rtol=1e-6, atol=1e-9)
     ]
     before = len(_beams(fitted_columns, matcher.scan_))
     after = len(_beams(X.columns, matcher.scan_))
