@@ -28,6 +28,7 @@ NEEDS_MATCHING = {
     "map",
     "graph",
     "graph without map",
+    "gaussian graph",
 }
 
 

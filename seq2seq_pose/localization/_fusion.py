@@ -155,7 +155,7 @@ class GraphCandidate:
     tracker from out-of-fold registrations (``learned``).
     """
 
-    name = "graph"  # or "graph without map": set by use_map
+    name = "graph"  # or another of the tracker's graphs
 
     def __init__(
         self,
@@ -165,6 +165,7 @@ class GraphCandidate:
         robust=3.0,
         learned=None,
         map_distance=0.2,
+        name=None,
     ):
         self.use_map, self.use_loops = use_map, use_loops
         self.map_distance = map_distance
@@ -174,7 +175,7 @@ class GraphCandidate:
         for key, value in (learned or {}).items():
             self.noise[key] = np.asarray(value, np.float64)
         self.points = None
-        self.name = "graph" if use_map else "graph without map"
+        self.name = name or ("graph" if use_map else "graph without map")
 
     def fit(self, data, truth, rows, stamps=None):
         if truth is None:

@@ -142,7 +142,7 @@ class TrackerStream:
         first = self.rows == 0
         self.rows += 1
         name = self.method.name
-        if name in ("graph", "graph without map"):
+        if hasattr(self.method, "run_rows"):  # a pose graph
             if first:
                 self._run = self.method.run(self.matcher, len(ranges), self.start)
                 self._run.first_scan(ranges)

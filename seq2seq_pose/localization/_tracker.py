@@ -39,8 +39,16 @@ from ._scores import anchor_spacing, relation_score
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
-CANDIDATES = (*SINGLE_SOURCES, "graph", "graph without map")
-_GRAPHS = {"graph": True, "graph without map": False}  # name -> uses the map
+CANDIDATES = (*SINGLE_SOURCES, "graph", "graph without map", "gaussian graph")
+# name -> (uses the map, robust motion factors). The gaussian graph trusts its
+# motion noise models without a robust loss: where the sources are never
+# grossly wrong (a simulator, a clean building) a robust loss only throws
+# information away, and the validation folds tell which.
+_GRAPHS = {
+    "graph": (True, True),
+    "graph without map": (False, True),
+    "gaussian graph": (True, False),
+}
 # A candidate within this of the odometry at a horizon does it no harm: the
 # folds' own noise (m, degrees), beside the relative harm_tolerance.
 _HARM_FLOOR = (0.001, 0.01)
@@ -262,12 +270,14 @@ class PoseTracker(
 
     def _method(self, name: str, learned=None):
         if name in _GRAPHS:
+            use_map, robust = _GRAPHS[name]
             return GraphCandidate(
-                use_map=_GRAPHS[name],
+                use_map=use_map,
                 loops=self.loops,
-                robust=self.robust,
+                robust=self.robust if robust else None,  # None: Gaussian
                 learned=learned,
                 map_distance=self.map_distance,
+                name=name,
             )
         return _Method(
             name,
@@ -499,6 +509,7 @@ class PoseTracker(
             "calibrated odometry": ["odometry (calibrated)"],
             "graph": ["odometry", "scan matching", "map", "loop closures"],
             "graph without map": ["odometry", "scan matching", "loop closures"],
+            "gaussian graph": ["odometry", "scan matching", "map", "loop closures"],
         }.get(name, [name])
         summary = {"selected": self.selected_, "fused": sources, "trained": trained}
         if residuals is not None:
