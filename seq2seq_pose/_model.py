@@ -33,6 +33,7 @@ from .recording import (
     column,
     first_non_numeric,
     is_range_field,
+    laser_changes,
     laser_geometry,
     motion_between,
     real_values,
@@ -562,16 +563,12 @@ def _laser_changes(fitted, rec, topics) -> list[str]:
     """How the lasers of ``rec`` differ from those seen in fit (field by field)."""
     if not fitted:
         return []  # a model file of a release that did not record them
-    now, changes = _lasers_of(rec, topics), []
-    for topic, was in fitted.items():
-        new = now.get(topic, {})
-        for key in sorted(set(was) | set(new)):
-            a, b = was.get(key), new.get(key)
-            # float32 in a bag, float64 in memory: the same laser
-            if a is None or b is None or np.allclose(a, b, rtol=1e-6, atol=1e-9):
-                continue
-            changes.append(f"laser {topic!r} {key} {a} -> {b}")
-    return changes
+    now = _lasers_of(rec, topics)
+    return [
+        f"laser {topic!r} {change}"
+        for topic, was in fitted.items()
+        for change in laser_changes(was, now.get(topic, {}))
+    ]
 
 
 def _smooth(estimator, smooth: bool) -> dict:

@@ -108,3 +108,32 @@ def set_random_state(estimator, seed, *, overwrite: bool = False):
     if update:
         estimator.set_params(**update)
     return estimator
+
+
+class RowHookMixin:
+    """A row-wise transformer's streaming hook: :meth:`row_transform`, over the
+    class's own ``_row_hook(names)``."""
+
+    def row_transform(self, names):
+        """This fitted step on one row, in numpy: the streaming row hook.
+
+        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
+        pipeline's steps instead of calling ``transform`` on one-row frames
+        (whose checks cost more than the arithmetic), and trusts them once
+        they gave ``transform``'s values.
+
+        Parameters
+        ----------
+        names : list of str
+            The columns of the input rows.
+
+        Returns
+        -------
+        hook : tuple or None
+            ``(function, output names)``: ``function`` maps a float64 row in
+            the order of ``names`` to a new row (or None: a row only
+            ``transform`` can report on); None where the columns are not
+            those of fit.
+        """
+        check_is_fitted(self)
+        return self._row_hook(names)

@@ -383,6 +383,32 @@ def laser_geometry(frame: pd.DataFrame, topic: str) -> dict:
     return geometry
 
 
+def laser_changes(before: dict, after: dict) -> list[str]:
+    """The fields in which two descriptions of a laser differ, ``"key a -> b"``.
+
+    ``before`` and ``after`` map fields (the geometry of
+    :func:`laser_geometry`, and e.g. ``beams`` or ``mount``) to values; a
+    field missing from either is not compared, and numbers equal to float32
+    precision are the same (a bag stores them as float32).
+
+    Examples
+    --------
+    >>> laser_changes({"angle_increment": 0.01, "beams": 361},
+    ...               {"angle_increment": 0.01000000001, "beams": 181})
+    ['beams 361 -> 181']
+    """
+
+    def show(value):
+        return f"{value:g}" if isinstance(value, float) else str(value)
+
+    changes = []
+    for key in sorted(set(before) & set(after)):
+        a, b = before[key], after[key]
+        if not np.allclose(a, b, rtol=1e-6, atol=1e-9):
+            changes.append(f"{key} {show(a)} -> {show(b)}")
+    return changes
+
+
 def first_non_numeric(values) -> tuple | None:
     """``(column, row, value)`` of the first entry of a 1D or 2D array-like
     that is no number (text such as ``"far"``; numeric text passes), or None."""

@@ -23,6 +23,7 @@ from seq2seq_pose.datasets import make_monarch_run, split_recording
 from seq2seq_pose.localization import (
     LoopCloser,
     PoseGraph,
+    ScanToMap,
     anchor_spacing,
     fit_anchor_noise,
     fit_motion_noise,
@@ -129,8 +130,6 @@ def test_loop_closer_finds_the_place_seen_again(run, frame):
     ranges = frame.filter(like="scan.range_").to_numpy()
     truth = frame[TRUTH].to_numpy()
     loops = LoopCloser(matcher._params(), matcher.geometry_, ranges.shape[1])
-    from seq2seq_pose.localization import ScanToMap
-
     points_of = ScanToMap(
         matcher._params(), matcher.geometry_, ranges.shape[1], np.zeros((0, 2))
     ).points

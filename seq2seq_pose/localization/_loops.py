@@ -65,7 +65,6 @@ class LoopCloser:
             "max_correction": (radius, 0.8),
         }
         self.mount = np.asarray(params["mount"], np.float64)
-        self._scan = ScanToMap(self.params, geometry_, n_beams, np.zeros((0, 2)))
         self.geometry, self.n_beams = geometry_, n_beams
         self.nodes: list[int] = []
         self.points: list[np.ndarray] = []

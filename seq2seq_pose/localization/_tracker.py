@@ -30,7 +30,7 @@ from .. import geometry
 from .._compat import NewParametersLoadAsDefaults
 from .._warnings import warn
 from ..exceptions import DataWarning, ParameterError, RecordingError
-from ..recording import LASER_ATTRS, STAMP, motion_between
+from ..recording import STAMP, laser_changes, motion_between
 from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
@@ -633,19 +633,9 @@ class PoseTracker(
 def _laser_changes(matcher, X, fitted_columns) -> list[str]:
     """How the laser of ``X`` differs from the one ``matcher`` was fitted on."""
     now = X.attrs.get("laser", {}).get(matcher.scan_, {})
-    changes = [
-        f"{key} {matcher.geometry_[key]:g} -> {now[key]:g}"
-        for key in LASER_ATTRS
-        if key in now
-        and key in matcher.geometry_
-        # float32 in a bag, float64 in memory: the same laser
-        and not np.isclose(now[key], matcher.geometry_[key], rtol=1e-6, atol=1e-9)
-    ]
-    before = len(_beams(fitted_columns, matcher.scan_))
-    after = len(_beams(X.columns, matcher.scan_))
-    if before != after:
-        changes.append(f"beams {before} -> {after}")
-    return changes
+    before = {**matcher.geometry_, "beams": len(_beams(fitted_columns, matcher.scan_))}
+    after = {**now, "beams": len(_beams(X.columns, matcher.scan_))}
+    return laser_changes(before, after)
 
 
 def _fold_summary(folds) -> dict:

@@ -14,11 +14,12 @@ from sklearn.base import (
 from sklearn.utils._param_validation import InvalidParameterError, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from ..base import RowHookMixin
 from ..exceptions import RecordingError
 from ..recording import THESIS_FEATURES, finite_float
 
 
-class SelectColumns(TransformerMixin, BaseEstimator):
+class SelectColumns(RowHookMixin, TransformerMixin, BaseEstimator):
     """Keep the columns of a synchronized frame that match glob patterns.
 
     The pipelines put it after :class:`~seq2seq_pose.QuatToYaw` so that the
@@ -94,28 +95,8 @@ class SelectColumns(TransformerMixin, BaseEstimator):
         self.columns_ = np.asarray(list(kept), dtype=object)
         return self
 
-    def row_transform(self, names):
-        """This fitted step on one row, in numpy: the streaming row hook.
-
-        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
-        pipeline's steps instead of calling ``transform`` on one-row frames
-        (whose checks cost more than the arithmetic), and trusts them once
-        they gave ``transform``'s values.
-
-        Parameters
-        ----------
-        names : list of str
-            The columns of the input rows.
-
-        Returns
-        -------
-        hook : tuple or None
-            ``(function, output names)``: ``function`` maps a float64 row in
-            the order of ``names`` to a new row (or None: a row only
-            ``transform`` can report on); None where the columns are not
-            those of fit.
-        """
-        check_is_fitted(self)
+    def _row_hook(self, names):
+        """The row hook of :meth:`row_transform`."""
         position = {str(n): i for i, n in enumerate(names)}
         if any(str(n) not in position for n in self.columns_):
             return None
@@ -151,7 +132,9 @@ class SelectColumns(TransformerMixin, BaseEstimator):
         return tags
 
 
-class WeightColumns(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
+class WeightColumns(
+    RowHookMixin, OneToOneFeatureMixin, TransformerMixin, BaseEstimator
+):
     """Multiply the columns that match glob patterns by fixed weights.
 
     In the orientation pipeline it follows the ``StandardScaler``: every
@@ -225,28 +208,8 @@ class WeightColumns(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         self.weights_ = weights
         return self
 
-    def row_transform(self, names):
-        """This fitted step on one row, in numpy: the streaming row hook.
-
-        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
-        pipeline's steps instead of calling ``transform`` on one-row frames
-        (whose checks cost more than the arithmetic), and trusts them once
-        they gave ``transform``'s values.
-
-        Parameters
-        ----------
-        names : list of str
-            The columns of the input rows.
-
-        Returns
-        -------
-        hook : tuple or None
-            ``(function, output names)``: ``function`` maps a float64 row in
-            the order of ``names`` to a new row (or None: a row only
-            ``transform`` can report on); None where the columns are not
-            those of fit.
-        """
-        check_is_fitted(self)
+    def _row_hook(self, names):
+        """The row hook of :meth:`row_transform`."""
         weights = self.weights_
         return (lambda values: values * weights), [str(n) for n in names]
 

@@ -19,7 +19,7 @@ from sklearn.base import BaseEstimator, _fit_context
 from sklearn.utils._param_validation import InvalidParameterError, StrOptions
 from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 
-from ..base import FrameTransformerMixin, check_synchronized
+from ..base import FrameTransformerMixin, RowHookMixin, check_synchronized
 from ..exceptions import RecordingError
 from ..recording import is_range_field, laser_topics, split_column, topic_columns
 
@@ -110,7 +110,7 @@ THESIS_STEPS = MappingProxyType({"scan": 5, "scan2": 10})
 """The beams the thesis keeps: every 5th of the front laser, every 10th of the rear."""
 
 
-class LidarDecimator(FrameTransformerMixin, BaseEstimator):
+class LidarDecimator(RowHookMixin, FrameTransformerMixin, BaseEstimator):
     """Keep every k-th beam of each laser topic; replace invalid readings.
 
     Beams ``0, k, 2k, ...`` of the ``range_*`` columns of each topic in
@@ -298,28 +298,8 @@ class LidarDecimator(FrameTransformerMixin, BaseEstimator):
             self.fill, self.fill
         )
 
-    def row_transform(self, names):
-        """This fitted step on one row, in numpy: the streaming row hook.
-
-        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
-        pipeline's steps instead of calling ``transform`` on one-row frames
-        (whose checks cost more than the arithmetic), and trusts them once
-        they gave ``transform``'s values.
-
-        Parameters
-        ----------
-        names : list of str
-            The columns of the input rows.
-
-        Returns
-        -------
-        hook : tuple or None
-            ``(function, output names)``: ``function`` maps a float64 row in
-            the order of ``names`` to a new row (or None: a row only
-            ``transform`` can report on); None where the columns are not
-            those of fit.
-        """
-        check_is_fitted(self)
+    def _row_hook(self, names):
+        """The row hook of :meth:`row_transform`."""
         position = {str(n): i for i, n in enumerate(names)}
         out = [str(n) for n in self.columns_]
         if any(n not in position for n in out):

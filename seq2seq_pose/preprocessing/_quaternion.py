@@ -13,7 +13,7 @@ from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.validation import _check_feature_names_in, check_is_fitted
 
 from .._angles import quat_to_yaw, wrap_angle, yaw_for_network
-from ..base import FrameTransformerMixin, check_synchronized
+from ..base import FrameTransformerMixin, RowHookMixin, check_synchronized
 from ..exceptions import RecordingError
 from ..recording import QUAT_FIELDS, column, real_values, require_columns
 
@@ -51,7 +51,7 @@ def quaternion_block(X: pd.DataFrame, topic: str) -> np.ndarray:
     )
 
 
-class QuatToYaw(FrameTransformerMixin, BaseEstimator):
+class QuatToYaw(RowHookMixin, FrameTransformerMixin, BaseEstimator):
     """Replace the ``qx, qy, qz, qw`` columns of each topic by one ``yaw`` column.
 
     The yaw column ``"{topic}.yaw"`` takes the place of ``"{topic}.qx"``; the
@@ -147,28 +147,8 @@ class QuatToYaw(FrameTransformerMixin, BaseEstimator):
         )
         return self
 
-    def row_transform(self, names):
-        """This fitted step on one row, in numpy: the streaming row hook.
-
-        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
-        pipeline's steps instead of calling ``transform`` on one-row frames
-        (whose checks cost more than the arithmetic), and trusts them once
-        they gave ``transform``'s values.
-
-        Parameters
-        ----------
-        names : list of str
-            The columns of the input rows.
-
-        Returns
-        -------
-        hook : tuple or None
-            ``(function, output names)``: ``function`` maps a float64 row in
-            the order of ``names`` to a new row (or None: a row only
-            ``transform`` can report on); None where the columns are not
-            those of fit.
-        """
-        check_is_fitted(self)
+    def _row_hook(self, names):
+        """The row hook of :meth:`row_transform`."""
         position = {str(n): i for i, n in enumerate(names)}
         out = [str(n) for n in self.columns_]
         sources = {}

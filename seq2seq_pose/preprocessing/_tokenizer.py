@@ -41,6 +41,7 @@ from sklearn.utils._param_validation import (
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._warnings import external_stacklevel
+from ..base import RowHookMixin
 from ..exceptions import DataWarning, RecordingError
 
 PAD_ID = 0
@@ -180,7 +181,7 @@ def _check_finite(X: np.ndarray, names) -> None:
         )
 
 
-class CmTokenizer(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
+class CmTokenizer(RowHookMixin, OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
     """Turn real values into integer token ids, the words of thesis section 3.3.2.A.
 
     Each value becomes the word ``round(value * scale)`` (half to even),
@@ -287,28 +288,8 @@ class CmTokenizer(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         words = self._fit(X)
         return self._ids(words)
 
-    def row_transform(self, names):
-        """This fitted step on one row, in numpy: the streaming row hook.
-
-        :class:`~seq2seq_pose.StreamingPoseEstimator` composes the hooks of a
-        pipeline's steps instead of calling ``transform`` on one-row frames
-        (whose checks cost more than the arithmetic), and trusts them once
-        they gave ``transform``'s values.
-
-        Parameters
-        ----------
-        names : list of str
-            The columns of the input rows.
-
-        Returns
-        -------
-        hook : tuple or None
-            ``(function, output names)``: ``function`` maps a float64 row in
-            the order of ``names`` to a new row (or None: a row only
-            ``transform`` can report on); None where the columns are not
-            those of fit.
-        """
-        check_is_fitted(self)
+    def _row_hook(self, names):
+        """The row hook of :meth:`row_transform`."""
 
         def row(values):
             if not np.isfinite(values).all():
