@@ -33,6 +33,19 @@ __all__ = ["PRESETS", "make_model"]
 # The thesis keeps 138 of 689 front beams and 52 of 513 rear ones: about a
 # tenth to a fifth of a laser; other lasers are decimated to ~100 beams.
 _THESIS_BEAMS = 100
+# The recommended model's candidates: fusions, and the odometry to fall back
+# on. A single source (scan matching, the map) is a graph with the other
+# factors left out, weighted by nothing learned; where the folds rank one
+# within a hair of the graph that holds it, the difference is the folds'
+# noise, not evidence that discarding the odometry helps. The single sources
+# stay candidates of PoseTracker itself.
+BEST_CANDIDATES = (
+    "odometry",
+    "calibrated odometry",
+    "graph",
+    "graph without map",
+    "gaussian graph",
+)
 
 
 def _beams(frame) -> int:
@@ -196,7 +209,9 @@ def _best(rec, laser, odom, truth) -> PoseModel:
     return PoseModel(
         # The odometry interpolated to each scan stamp, as in the benchmark.
         sync=SyncTopics(reference=laser, method="linear"),
-        pose=PoseTracker(matchers=matchers, odometry=odom),
+        pose=PoseTracker(
+            matchers=matchers, odometry=odom, candidates=list(BEST_CANDIDATES)
+        ),
         ground_truth=truth,
         inputs=[laser, odom],
     )

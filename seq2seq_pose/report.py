@@ -177,20 +177,11 @@ def horizon_lines(tracker) -> list[str]:
         f"validation (time-series CV on the training span), {kept} vs raw odometry:"
     ]
     worse = []
-    spacing = summary.get("target_spacing_s", 0.0)
     for h, row in table.items():
         lines.append(
             f"  {h:g} s: {row['trans_m']:.3f} m, {row['rot_deg']:.2f} deg vs "
             f"{row['odometry_trans_m']:.3f} m, {row['odometry_rot_deg']:.2f} deg"
-            + (
-                f" (not judged: the targets follow the odometry between corrected "
-                f"poses {spacing:.2f} s apart)"
-                if h <= spacing
-                else ""
-            )
         )
-        if h <= spacing:
-            continue
         parts = [
             what
             for what, a, b in (
@@ -205,7 +196,7 @@ def horizon_lines(tracker) -> list[str]:
         lines.append(
             f"warning: {kept} is not better than the raw odometry at {'; '.join(worse)}"
         )
-    if "validation_loops" in summary and kept.startswith("graph"):
+    if "validation_loops" in summary and "graph" in kept:
         lines.append(
             f"loop closures verified in the validation folds: "
             f"{summary['validation_loops']} (none is fine: a run that does not "

@@ -24,13 +24,13 @@ from seq2seq_pose.localization import (
     LoopCloser,
     PoseGraph,
     ScanToMap,
-    anchor_spacing,
     fit_anchor_noise,
     fit_motion_noise,
     fit_noise_models,
     odometry_poses,
     step_sigmas,
 )
+from seq2seq_pose.metrics import anchor_rows, anchor_spacing, relation_score
 
 TRUTH = ["ground_truth.x", "ground_truth.y", "ground_truth.yaw"]
 
@@ -102,6 +102,30 @@ def test_anchor_spacing_sees_an_anchored_target_and_not_a_measured_one(run, fram
     assert 1.0 < spacing < 3.0
 
 
+def test_anchor_rows_are_the_corrected_poses_and_scores_relate_only_them(run, frame):
+    from seq2seq_pose.io import anchor_odometry
+
+    odom = geometry.increments(odometry_poses(frame))
+    t = frame["stamp"].to_numpy()
+    assert len(anchor_rows(t, odom, frame[TRUTH].to_numpy())) == 0  # measured
+    every = run["ground_truth"].iloc[::20]  # a corrected pose every 2 s
+    dense = anchor_odometry(every, run["odom"], stamps=t)[["x", "y", "yaw"]]
+    rows = anchor_rows(t, odom, dense.to_numpy())
+    inside = every["stamp"][(every["stamp"] > t[0]) & (every["stamp"] < t[-1])]
+    assert len(rows) >= 0.8 * len(inside)
+    # each found where a corrected pose is, to a row
+    gap = np.abs(t[rows][:, None] - inside.to_numpy()[None]).min(axis=1)
+    assert gap.max() <= np.diff(t).max() + 1e-9
+    # off the anchors a trajectory may be wrong: relations between them only
+    poses = dense.to_numpy().copy()
+    off = np.setdiff1d(np.arange(len(t)), rows)
+    poses[off, :2] += np.random.default_rng(0).normal(0, 0.05, (len(off), 2))
+    truth = dense.to_numpy()
+    between = relation_score(t, truth, poses, (1.0, 10.0), rows=rows)
+    assert between["score"] < 1e-9
+    assert relation_score(t, truth, poses, (1.0, 10.0))["score"] > 0.01
+
+
 # --- the pose graph ----------------------------------------------------------
 
 
@@ -134,7 +158,7 @@ def test_loop_closer_finds_the_place_seen_again(run, frame):
         matcher._params(), matcher.geometry_, ranges.shape[1], np.zeros((0, 2))
     ).points
 
-    def uncertainty():  # the estimate is the truth: only a loop's own noise
+    def uncertainty(node):  # the estimate is the truth: only a loop's own noise
         return np.diag([0.05**2, 0.05**2, 0.02**2])
 
     found = []
@@ -142,7 +166,7 @@ def test_loop_closer_finds_the_place_seen_again(run, frame):
         nodes_seen = loops.step(
             k, points_of(ranges[k]), truth[k], lambda n: truth[n], uncertainty
         )
-        found += [(i, k, z) for i, z in nodes_seen]
+        found += nodes_seen
     assert found, "the simulated run goes round the room: loops must be found"
     errors = []
     for i, k, z in found:

@@ -339,7 +339,7 @@ class PoseFusion(NewParametersLoadAsDefaults, BaseEstimator):
         negated, so that :class:`~sklearn.model_selection.GridSearchCV`
         maximizes it as it does scikit-learn's ``neg_*`` scorers. One radian
         weighs as much as one metre, as in
-        :func:`~seq2seq_pose.localization.relation_score`. The coefficient of
+        :func:`~seq2seq_pose.metrics.relation_score`. The coefficient of
         determination of :class:`~sklearn.base.RegressorMixin` is not used:
         it would treat a yaw of 179 deg against -179 deg as an error of
         358 deg. Rows without an estimate (``mode="filter"`` before the first

@@ -12,6 +12,7 @@
   cross-validation says so, and its online stream (:class:`TrackerStream`).
 """
 
+from ..metrics import anchor_spacing
 from ._front_end import INCREMENT_FIELDS, MATCH_TOPIC, ScanMatcher, odometry_poses
 from ._fusion import FusionRun, GraphCandidate
 from ._graph import PoseGraph
@@ -25,7 +26,6 @@ from ._noise import (
     step_sigmas,
 )
 from ._registration import ScanToLocalMap, ScanToMap, map_points
-from ._scores import anchor_spacing
 from ._stream import TrackerStream
 from ._tracker import CANDIDATES, PoseTracker, odometry_between, relation_score
 

@@ -8,8 +8,8 @@ import numpy as np
 from sklearn.base import clone
 
 from .. import geometry
+from ..metrics import relation_score
 from ._registration import ScanToMap, map_points
-from ._scores import relation_score
 
 __all__ = ["NEEDS_MATCHING", "SINGLE_SOURCES", "Method"]
 

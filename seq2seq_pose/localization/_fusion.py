@@ -74,12 +74,12 @@ class FusionRun:
             self.keys, self.fresh = self.graph.poses(nodes), 0
         return self.keys
 
-    def _gate(self) -> np.ndarray:
-        """Covariance of a loop's correction of the newest estimate: the
-        graph's uncertainty of the last pose, the step since and the loop's
-        own noise."""
+    def _gate(self, node) -> np.ndarray:
+        """Covariance of a loop's correction of the estimate of ``node``: the
+        graph's uncertainty of it and the loop's own noise. The newest node
+        is not optimized yet: the uncertainty of the one before."""
         s = self.noise["loop"]
-        cov = self.graph.covariance(self.graph.n - 2)  # the last optimized node
+        cov = self.graph.covariance(min(node, self.graph.n - 2))
         return cov + np.diag([s[0] ** 2, s[0] ** 2, s[1] ** 2])
 
     def first_scan(self, ranges) -> None:
@@ -126,10 +126,10 @@ class FusionRun:
         loops = []
         if self.loops is not None and points is not None:
             loops = self.loops.step(k, points, guess, self._estimates, self._gate)
-            for i, z in loops:
+            for i, j, z in loops:
                 s = noise["loop"]
-                graph.between(i, k, z, (s[0], s[0], s[1]))
-                self.loop_hits.append((i, k, z))
+                graph.between(i, j, z, (s[0], s[0], s[1]))
+                self.loop_hits.append((i, j, z))
         self.pose = graph.update(iterations=3 if loops else 1)
         if self.loops is not None and self.loops.nodes and self.loops.nodes[-1] == k:
             if loops:  # a loop moves the old keyframes: read them again

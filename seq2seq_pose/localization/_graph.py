@@ -52,7 +52,10 @@ class PoseGraph:
     def __init__(self, start, start_sigmas=(1e-4, 1e-4, 1e-4), robust=1.0):
         self.gtsam = gtsam = _gtsam()
         params = gtsam.ISAM2Params()
-        params.relinearizeSkip = 1
+        # GTSAM's default: relinearize every 10th update. Every update costs
+        # a third more time per scan and was no more accurate on the
+        # training spans' graphs.
+        params.relinearizeSkip = 10
         self.isam = gtsam.ISAM2(params)
         self.robust = float(robust)
         self._factors = gtsam.NonlinearFactorGraph()

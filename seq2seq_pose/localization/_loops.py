@@ -34,6 +34,7 @@ LOOP_DEFAULTS = {
     "distance": 0.1,
     "min_inlier_ratio": 0.6,
     "candidates": 2,
+    "per_scan": 1,  # candidates verified per scan (the rest wait their turn)
     "gate": 11.34,  # chi-square, 3 degrees of freedom, 99 %
 }
 
@@ -69,6 +70,7 @@ class LoopCloser:
         self.nodes: list[int] = []
         self.points: list[np.ndarray] = []
         self.last = None  # estimated pose of the last keyframe
+        self.queue: list[tuple[int, int]] = []  # (candidate, keyframe) to verify
 
     def is_keyframe(self, pose) -> bool:
         if self.last is None:
@@ -80,31 +82,51 @@ class LoopCloser:
         )
 
     def step(self, node, points, pose, estimates, uncertainty=None):
-        """Loops of the scan ``points`` (laser frame) of ``node`` at ``pose``.
+        """Loops found while adding ``node``, the scan ``points`` (laser frame)
+        at ``pose``.
+
+        A new keyframe queues its ``candidates`` nearest earlier keyframes;
+        each call verifies at most ``per_scan`` queued candidates, oldest
+        first, so that a keyframe with several candidates does not make one
+        scan's update several times as slow as the others (a stream's
+        latency is its slowest scans). The queue keeps the newest
+        ``2 * candidates``.
 
         ``estimates(nodes)`` gives the current estimates of earlier nodes;
-        ``uncertainty()`` the covariance ``(3, 3)`` of ``pose`` and of a loop
-        (None: no gate).
-        Returns a list of ``(earlier node, relative pose)``: where ``node``
-        lies seen from the earlier one. Not a keyframe: no loops.
+        ``uncertainty(node)`` the covariance ``(3, 3)`` of a loop's
+        correction of the estimate of ``node`` (None: no gate).
+        Returns a list of ``(earlier node, node, relative pose)``: where
+        ``node`` (this one or an earlier keyframe) lies seen from the earlier
+        one.
         """
-        if not self.is_keyframe(pose):
-            return []
-        if len(points) < MIN_POINTS:
-            return []
+        keys = None
+        if self.is_keyframe(pose) and len(points) >= MIN_POINTS:
+            old = len(self.nodes) - int(self.s["min_separation"])
+            if old > 0:
+                keys = estimates(self.nodes)
+                near = np.hypot(*(keys[:old, :2] - pose[:2]).T)
+                order = [c for c in np.argsort(near) if near[c] <= self.s["radius"]]
+                new = len(self.nodes)
+                self.queue += [
+                    (int(c), new) for c in order[: int(self.s["candidates"])]
+                ]
+                del self.queue[: -2 * int(self.s["candidates"])]
+            self.nodes.append(int(node))
+            self.points.append(points)
+            self.last = np.asarray(pose, np.float64).copy()
         loops = []
-        old = len(self.nodes) - int(self.s["min_separation"])
-        if old > 0:
-            keys = estimates(self.nodes)
-            near = np.hypot(*(keys[:old, :2] - pose[:2]).T)
-            order = [int(c) for c in np.argsort(near) if near[c] <= self.s["radius"]]
-            for c in order[: int(self.s["candidates"])]:
-                found = self._verify(c, keys, points, pose, uncertainty)
-                if found is not None:
-                    loops.append((self.nodes[c], found))
-        self.nodes.append(int(node))
-        self.points.append(points)
-        self.last = np.asarray(pose, np.float64).copy()
+        for _ in range(min(len(self.queue), int(self.s["per_scan"]))):
+            c, j = self.queue.pop(0)
+            if keys is None:  # not a new keyframe: every one is in the graph
+                keys = estimates(self.nodes)
+            # The newest keyframe is not in the graph's estimates yet: its guess.
+            at = pose if j >= len(keys) else keys[j]
+            gate = None
+            if uncertainty is not None:
+                gate = lambda j=j: uncertainty(self.nodes[j])  # noqa: E731
+            found = self._verify(c, keys, self.points[j], at, gate)
+            if found is not None:
+                loops.append((self.nodes[c], self.nodes[j], found))
         return loops
 
     def _verify(self, c, keys, points, pose, uncertainty):

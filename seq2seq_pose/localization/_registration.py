@@ -89,9 +89,7 @@ class ScanToLocalMap:
         m = _lift(self.pose)
         self.keys.append(points @ m[:3, :3].T + m[:3, 3])
         del self.keys[: -self.p["keyframes"]]
-        self.map = self.sg.preprocess_points(
-            np.vstack(self.keys), self.p["downsampling"], num_neighbors=10
-        )
+        self.map = self.prepare(np.vstack(self.keys), target=True)
         self.key_pose = self.pose.copy()
         self.key_row = self.row
 
@@ -110,6 +108,23 @@ class ScanToLocalMap:
             self.anchor = (row, geometry.compose(geometry.compose(mount, motion), back))
         return base, inliers, ok
 
+    def prepare(self, points: np.ndarray, target: bool = False):
+        """Points ``(m, 3)`` downsampled for registration: a small_gicp cloud,
+        and for a ``target`` ``(cloud, tree)``.
+
+        Only what the registration reads is computed: point-to-point ICP
+        needs neither normals nor covariances (their estimation is ~20x the
+        cost of the downsampling, and most of a scan's registration time),
+        point-to-plane ICP needs the target's normals, GICP both sides'
+        covariances.
+        """
+        kind, size = self.p["registration"], self.p["downsampling"]
+        if kind == "GICP" or (target and kind == "PLANE_ICP"):
+            cloud, tree = self.sg.preprocess_points(points, size, num_neighbors=10)
+            return (cloud, tree) if target else cloud
+        cloud = self.sg.voxelgrid_sampling(points, size)
+        return (cloud, self.sg.KdTree(cloud)) if target else cloud
+
     def _align(self, target, tree, points, guess):
         """Register ``points`` to a preprocessed map from ``guess``.
 
@@ -117,9 +132,7 @@ class ScanToLocalMap:
         (converged, enough inliers, a small residual, a bounded correction).
         """
         p = self.p
-        source, _ = self.sg.preprocess_points(
-            points, p["downsampling"], num_neighbors=10
-        )
+        source = self.prepare(points)
 
         def align(start, distance):
             return self.sg.align(
@@ -291,9 +304,7 @@ class ScanToMap:
         self.map = None
         if len(points) >= MIN_POINTS:
             flat = np.column_stack([points, np.zeros(len(points))])
-            self.map = self.registration.sg.preprocess_points(
-                flat, params["downsampling"], num_neighbors=10
-            )
+            self.map = self.registration.prepare(flat, target=True)
 
     def points(self, ranges) -> np.ndarray:
         """The scan's points in the laser frame, ``(m, 3)`` with z = 0."""

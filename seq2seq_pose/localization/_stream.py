@@ -6,6 +6,7 @@ import numpy as np
 
 from .. import geometry
 from ..exceptions import ParameterError, RecordingError
+from ._graph import _gtsam
 from ._registration import ScanToLocalMap
 
 __all__ = ["TrackerStream"]
@@ -77,6 +78,8 @@ class TrackerStream:
             ]
             self.n_beams = len(beams)
         self._map = None  # built on the first scan
+        if hasattr(method, "run_rows"):
+            _gtsam()  # imported now, not in the first scan's update
         self.reset()
 
     def reset(self, start=None) -> TrackerStream:

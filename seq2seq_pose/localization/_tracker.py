@@ -30,12 +30,12 @@ from .. import geometry
 from .._compat import NewParametersLoadAsDefaults
 from .._warnings import warn
 from ..exceptions import DataWarning, ParameterError, RecordingError
+from ..metrics import anchor_rows, anchor_spacing, relation_score
 from ..recording import STAMP, laser_changes, motion_between
 from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
 from ._noise import fit_noise_models, fit_pose_noise
-from ._scores import anchor_spacing, relation_score
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
@@ -84,7 +84,8 @@ class PoseTracker(
         consecutive blocks; fold ``i`` fits on blocks ``0..i-1`` and scores
         block ``i``.
     horizons : sequence of float, default=(0.5, 1.0, 10.0, 100.0)
-        Relation horizons (s) of the score, see :func:`relation_score`.
+        Relation horizons (s) of the score, see
+        :func:`~seq2seq_pose.metrics.relation_score`.
     rotation_weight : float, default=1.0
         Metres per radian in the score.
     harm_tolerance : float, default=0.05
@@ -94,10 +95,10 @@ class PoseTracker(
         (twice its sigma, estimated on the training span: a dense ground
         truth that follows the odometry between sparse corrections favours
         the odometry by that much; at least 1 mm and 0.01°); else the best
-        candidate that is, down to the odometry itself. Horizons shorter than
-        the spacing of an anchored target's corrected poses
-        (:func:`~seq2seq_pose.localization.anchor_spacing`) are reported but
-        not judged: there the target is the odometry.
+        candidate that is, down to the odometry itself. A target anchored on
+        the odometry (:func:`~seq2seq_pose.metrics.anchor_rows`) is related
+        between its corrected poses only: between them it is the odometry
+        itself and can only favour it.
     window : int, default=25
         Rows per block in the fit of the linear corrections.
     alpha : float, default=1e-3
@@ -142,7 +143,9 @@ class PoseTracker(
     matcher_ : ScanMatcher or None
         Fitted, when the kept candidate uses scan matching.
     fit_seconds_ : dict
-        Wall time of the matching pass and of the selection.
+        Wall time of the matching pass (``"matching"``), of each candidate's
+        time-series CV (``"cv <label>"``) and of the selection as a whole
+        (``"selection"``, the CVs included).
 
     Examples
     --------
@@ -365,6 +368,9 @@ class PoseTracker(
         self.fit_seconds_["matching"] = time.perf_counter() - start
         start = time.perf_counter()
         stamps = self._stamps(X)
+        # A target anchored on the odometry is scored between its corrected
+        # poses only: between them it is the odometry itself.
+        anchors = anchor_rows(stamps, data[0]["odom"], truth)
         options, residuals = {}, [{"map": [], "loop": []} for _ in pairs]
         for name in dict.fromkeys(["odometry", *names]):  # the reference first
             uses = range(len(pairs)) if name in NEEDS_MATCHING else [0]
@@ -375,13 +381,15 @@ class PoseTracker(
                 if len(pairs) == 1 and name in NEEDS_MATCHING and self.matchers is None:
                     label = name  # one unnamed matcher: the label of old releases
                 options[label] = (name, j)
+                started = time.perf_counter()
                 folds = [
                     self._validate_fold(
-                        name, data[j], truth, stamps, blocks, i, residuals[j]
+                        name, data[j], truth, stamps, blocks, i, residuals[j], anchors
                     )
                     for i in range(1, len(blocks))
                 ]
                 self.cv_results_[label] = _fold_summary(folds)
+                self.fit_seconds_[f"cv {label}"] = time.perf_counter() - started
         if "odometry" not in names:
             options.pop("odometry")
         self.target_noise_ = self._target_noise(data[0], truth)
@@ -420,9 +428,10 @@ class PoseTracker(
             )
         return np.array_split(np.arange(n), n_splits + 1)
 
-    def _validate_fold(self, name, data, truth, stamps, blocks, i, residuals):
-        """Fit on blocks ``0..i-1``, score block ``i``; keep the graph's
-        registrations (out of fold) for its noise models."""
+    def _validate_fold(self, name, data, truth, stamps, blocks, i, residuals, anchors):
+        """Fit on blocks ``0..i-1``, score block ``i`` (between the target's
+        ``anchors`` where it has them); keep the graph's registrations (out
+        of fold) for its noise models."""
         train, val = np.concatenate(blocks[:i]), blocks[i]
         method = self._method(name)
         method.fit(data, truth, train, stamps)
@@ -437,8 +446,14 @@ class PoseTracker(
                 )
         else:
             poses = method.poses(data, val, truth[val[0]])
+        rows = anchors[(anchors >= val[0]) & (anchors <= val[-1])]
         return relation_score(
-            stamps[val], truth[val], poses, self.horizons, self.rotation_weight
+            stamps[val],
+            truth[val],
+            poses,
+            self.horizons,
+            self.rotation_weight,
+            rows=rows - val[0] if len(rows) >= 2 else None,
         )
 
     @staticmethod
@@ -455,10 +470,7 @@ class PoseTracker(
         tol = self.harm_tolerance
         floor_m = max(_HARM_FLOOR[0], 2 * self.target_noise_[0])
         floor_deg = max(_HARM_FLOOR[1], np.degrees(2 * self.target_noise_[1]))
-        # Horizons shorter than an anchored target's spacing compare with the
-        # odometry itself: they cannot show harm (the longest always counts).
-        judged = [h for h in reference["trans_m"] if h > self.target_spacing_]
-        judged = judged or [max(reference["trans_m"])]
+        judged = list(reference["trans_m"])
         for label in self.cv_results_:
             r = self.cv_results_[label]
             r["harmless"] = all(

@@ -11,6 +11,9 @@ restricted to SE(2)):
 - the Freiburg SLAM benchmark metric: :func:`relation_error` (Kümmerle et al.
   2009) over the ``t1, t2, x, y, yaw`` relations of
   :func:`seq2seq_pose.io.read_relations`;
+- scores per time horizon (what the pose tracker's CV judges by):
+  :func:`relation_score`, :func:`anchor_rows` and :func:`anchor_spacing` (the
+  corrected poses of a target anchored on the odometry, and their spacing);
 - the figures of an evaluation as JSON-ready dicts: :func:`truth_figures`,
   :func:`relation_figures` (what ``seq2seq-pose evaluate`` prints and writes)
   and :func:`training_figures` (what ``fit`` prints);
@@ -38,6 +41,7 @@ from ._errors import (
     yaw_rmse,
 )
 from ._figures import relation_figures, training_figures, truth_figures
+from ._horizons import anchor_rows, anchor_spacing, relation_score
 from ._relations import RELATION_COLUMNS as RELATION_COLUMNS
 from ._relations import RelationError, relation_error
 from ._scoring import (
@@ -57,6 +61,8 @@ __all__ = [
     "SCORERS",
     "SE2Alignment",
     "align_se2",
+    "anchor_rows",
+    "anchor_spacing",
     "ate",
     "ate_scorer",
     "euclidean_error",
@@ -65,6 +71,7 @@ __all__ = [
     "poses_at",
     "relation_error",
     "relation_figures",
+    "relation_score",
     "rmse",
     "rmse_scorer",
     "rpe",
