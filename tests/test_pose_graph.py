@@ -192,6 +192,30 @@ def test_the_graph_candidate_is_scored_per_horizon_beside_the_odometry(graph_tra
     assert set(summary["by_horizon"]) == {1.0, 5.0}
 
 
+def test_the_untrained_graph_candidate_keeps_the_default_noise(run, frame):
+    from seq2seq_pose.localization import DEFAULT_NOISE
+
+    mount = run["scan"].attrs["mount"]
+    tracker = PoseTracker(
+        matchers=[("wide", ScanMatcher(scan="scan", mount=mount))],
+        candidates=["untrained graph"],
+        horizons=(1.0, 5.0),
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        tracker.fit(frame, frame[TRUTH].to_numpy())
+    assert tracker.selected_ == "untrained graph (wide)"
+    noise = tracker.method_.noise
+    for key, value in DEFAULT_NOISE.items():
+        np.testing.assert_allclose(noise[key], value)
+    assert tracker.map_points_ is None
+    assert tracker.fit_summary_["fused"] == [
+        "odometry",
+        "scan matching",
+        "loop closures",
+    ]
+
+
 def test_the_stream_gives_the_poses_the_graph_had_online(graph_tracker, frame):
     tracker = clone(graph_tracker).set_params(candidates=["graph"])
     with warnings.catch_warnings():

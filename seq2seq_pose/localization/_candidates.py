@@ -29,6 +29,7 @@ NEEDS_MATCHING = {
     "graph",
     "graph without map",
     "gaussian graph",
+    "untrained graph",
 }
 
 

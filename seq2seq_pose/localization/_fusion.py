@@ -150,9 +150,10 @@ class GraphCandidate:
 
     ``fit(data, truth, rows)`` learns the noise of the odometry and of the
     matcher on ``rows`` and builds the map of their scans; ``poses(data,
-    rows, start)`` runs the graph over ``rows``. ``truth=None``: default
-    noise, no map. The sigmas of the map and loop factors are learned by the
-    tracker from out-of-fold registrations (``learned``).
+    rows, start)`` runs the graph over ``rows``. ``truth=None`` or
+    ``trained=False``: default noise (and no map without truth). The sigmas
+    of the map and loop factors are learned by the tracker from out-of-fold
+    registrations (``learned``).
     """
 
     name = "graph"  # or another of the tracker's graphs
@@ -166,8 +167,10 @@ class GraphCandidate:
         learned=None,
         map_distance=0.2,
         name=None,
+        trained=True,
     ):
         self.use_map, self.use_loops = use_map, use_loops
+        self.trained = trained
         self.map_distance = map_distance
         self.loop_settings = {**LOOP_DEFAULTS, **(loops or {})}
         self.robust = robust
@@ -178,7 +181,7 @@ class GraphCandidate:
         self.name = name or ("graph" if use_map else "graph without map")
 
     def fit(self, data, truth, rows, stamps=None):
-        if truth is None:
+        if truth is None or not getattr(self, "trained", True):  # older files: True
             return self
         # Keyframe rows relative to the fitting rows (all before ``rows[-1]``).
         anchors = data["anchor"][rows] - rows[0]

@@ -39,15 +39,25 @@ from ._noise import fit_noise_models, fit_pose_noise
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
-CANDIDATES = (*SINGLE_SOURCES, "graph", "graph without map", "gaussian graph")
-# name -> (uses the map, robust motion factors). The gaussian graph trusts its
-# motion noise models without a robust loss: where the sources are never
-# grossly wrong (a simulator, a clean building) a robust loss only throws
-# information away, and the validation folds tell which.
+CANDIDATES = (
+    *SINGLE_SOURCES,
+    "graph",
+    "graph without map",
+    "gaussian graph",
+    "untrained graph",
+)
+# name -> (uses the map, robust motion factors, learns its noise). The
+# gaussian graph trusts its motion noise models without a robust loss: where
+# the sources are never grossly wrong (a simulator, a clean building) a
+# robust loss only throws information away, and the validation folds tell
+# which. The untrained graph is what a model without ground truth runs
+# (default noise, no map): the learned noise is kept only where the folds
+# find it helps.
 _GRAPHS = {
-    "graph": (True, True),
-    "graph without map": (False, True),
-    "gaussian graph": (True, False),
+    "graph": (True, True, True),
+    "graph without map": (False, True, True),
+    "gaussian graph": (True, False, True),
+    "untrained graph": (False, True, False),
 }
 # A candidate within this of the odometry at a horizon does it no harm: the
 # folds' own noise (m, degrees), beside the relative harm_tolerance.
@@ -273,12 +283,13 @@ class PoseTracker(
 
     def _method(self, name: str, learned=None):
         if name in _GRAPHS:
-            use_map, robust = _GRAPHS[name]
+            use_map, robust, trained = _GRAPHS[name]
             return GraphCandidate(
                 use_map=use_map,
                 loops=self.loops,
                 robust=self.robust if robust else None,  # None: Gaussian
-                learned=learned,
+                learned=learned if trained else None,
+                trained=trained,
                 map_distance=self.map_distance,
                 name=name,
             )
@@ -522,6 +533,7 @@ class PoseTracker(
             "graph": ["odometry", "scan matching", "map", "loop closures"],
             "graph without map": ["odometry", "scan matching", "loop closures"],
             "gaussian graph": ["odometry", "scan matching", "map", "loop closures"],
+            "untrained graph": ["odometry", "scan matching", "loop closures"],
         }.get(name, [name])
         summary = {"selected": self.selected_, "fused": sources, "trained": trained}
         if residuals is not None:
