@@ -203,6 +203,14 @@ def _online_latency(model, test: dict) -> dict:
 
 
 def _relations(poses, relations) -> dict:
+    """Relation error over the relations inside the span of ``poses``, and per
+    time gap between their two poses (``by_gap``).
+
+    The overall figures are pooled from the per-gap errors (the bins cover
+    every gap), so ``by_gap``'s means weighted by ``n`` are the overall mean by
+    construction. Poses and errors in radians: ``degrees=True`` would read the
+    predicted yaw as degrees and turn every relative translation.
+    """
     t0, t1 = poses["stamp"].iloc[0], poses["stamp"].iloc[-1]
     inside = relations[
         (relations["t1"] >= t0)
@@ -210,25 +218,32 @@ def _relations(poses, relations) -> dict:
         & (relations["t1"] <= t1)
         & (relations["t2"] <= t1)
     ]
+    gap = (inside["t2"] - inside["t1"]).abs()
+    trans, rot, by_gap = [], [], {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        err = metrics.relation_error(poses, inside, missing="skip", degrees=False)
-        gap = (inside["t2"] - inside["t1"]).abs()
-        by_gap = {}
         for label, lo, hi in GAPS:
             part = inside[(gap >= lo) & (gap < hi)]
-            if len(part):
-                e = metrics.relation_error(poses, part, missing="skip", degrees=False)
-                by_gap[label] = {
-                    "n": int(e.count),
-                    "trans_m": round(e.trans_mean, 4),
-                    "rot_deg": round(float(np.degrees(e.rot_mean)), 3),
-                }
+            if not len(part):
+                continue
+            e = metrics.relation_error(poses, part, missing="skip", degrees=False)
+            trans.append(e.trans)
+            rot.append(e.rot)
+            by_gap[label] = {
+                "n": int(e.count),
+                "trans_m": round(e.trans_mean, 4),
+                "rot_deg": round(float(np.degrees(e.rot_mean)), 3),
+            }
+    if not trans:
+        raise ValueError(
+            f"no benchmark relation lies inside the poses' span [{t0!r}, {t1!r}]"
+        )
+    trans, rot = np.concatenate(trans), np.concatenate(rot)
     return {
-        "rel_trans_m": err.trans_mean,
-        "rel_trans_std_m": err.trans_std,
-        "rel_rot_deg": float(np.degrees(err.rot_mean)),
-        "n_rel": int(err.count),
+        "rel_trans_m": float(trans.mean()),
+        "rel_trans_std_m": float(trans.std()),
+        "rel_rot_deg": float(np.degrees(rot.mean())),
+        "n_rel": int(trans.size),
         "by_gap": by_gap,
     }
 

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,3 +72,77 @@ def test_script_imports_only_the_public_api(script):
         and any(part.startswith("_") for part in node.module.split("."))
     ]
     assert private == []
+
+
+# -- the localization harness's pieces, in process ------------------------------
+@pytest.fixture
+def localization(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    import _localization
+
+    return _localization
+
+
+def _independent_errors(relations, stamps, poses):
+    """Per-relation translational error, written apart from the library."""
+
+    def at(t):
+        yaw = np.unwrap(poses[:, 2])
+        return np.column_stack(
+            [np.interp(t, stamps, poses[:, i]) for i in (0, 1)]
+            + [np.interp(t, stamps, yaw)]
+        )
+
+    p1, p2 = at(relations["t1"].to_numpy()), at(relations["t2"].to_numpy())
+    c, s = np.cos(p1[:, 2]), np.sin(p1[:, 2])
+    dx, dy = p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1]
+    est = np.column_stack([c * dx + s * dy, -s * dx + c * dy])
+    return np.hypot(*(est - relations[["x", "y"]].to_numpy()).T)
+
+
+def test_per_gap_relation_errors_pool_to_the_overall_mean(localization):
+    import pandas as pd
+
+    rng = np.random.default_rng(0)
+    stamps = np.arange(0.0, 300.0, 0.1)
+    # A robot turning all the time (yaw up to several radians): reading the
+    # yaw in the wrong unit turns every relative translation.
+    truth = np.column_stack(
+        [5 * np.cos(stamps / 20), 4 * np.sin(stamps / 30), stamps / 15]
+    )
+    drift = np.cumsum(rng.normal(0, 0.003, (len(stamps), 3)), axis=0)
+    est = truth + drift
+    gaps = np.concatenate([rng.uniform(0.1, 0.9, 40), rng.uniform(1, 9, 30)])
+    gaps = np.concatenate([gaps, rng.uniform(11, 90, 20), rng.uniform(110, 250, 10)])
+    t1 = rng.uniform(0, 300 - gaps)
+    rows = []
+    for a, b in zip(t1, t1 + gaps):
+        p1, p2 = (np.array([np.interp(t, stamps, truth[:, i]) for i in range(3)])
+                  for t in (a, b))  # fmt: skip
+        c, s = np.cos(p1[2]), np.sin(p1[2])
+        d = p2 - p1
+        rows.append([a, b, c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+    relations = pd.DataFrame(rows, columns=["t1", "t2", "x", "y", "yaw"])
+    # one relation outside the poses' span: left out of every figure
+    relations.loc[len(relations)] = [-5.0, 1.0, 0.0, 0.0, 0.0]
+    poses = pd.DataFrame({"stamp": stamps, "x": est[:, 0], "y": est[:, 1],
+                          "yaw": est[:, 2]})  # fmt: skip
+    # a non-default index on both frames must not change the pairing
+    poses.index += 1000
+    relations.index = relations.index[::-1]
+
+    out = localization._relations(poses, relations)
+
+    assert out["n_rel"] == 100
+    assert list(out["by_gap"]) == ["<1s", "1-10s", "10-100s", ">=100s"]
+    assert [b["n"] for b in out["by_gap"].values()] == [40, 30, 20, 10]
+    pooled = sum(b["n"] * b["trans_m"] for b in out["by_gap"].values()) / 100
+    assert pooled == pytest.approx(out["rel_trans_m"], abs=1e-4)
+    inside = relations[relations["t1"] >= 0]
+    expected = _independent_errors(inside, stamps, est)
+    # the library takes the nearest pose within 1 ms where this interpolates
+    assert out["rel_trans_m"] == pytest.approx(expected.mean(), rel=1e-4)
+    gap = (inside["t2"] - inside["t1"]).to_numpy()
+    for label, lo, hi in localization.GAPS:
+        want = expected[(gap >= lo) & (gap < hi)].mean()
+        assert out["by_gap"][label]["trans_m"] == pytest.approx(want, abs=1e-4)
