@@ -65,6 +65,10 @@ METHODS = (
 QUICK_METHODS = ("make_model preset=best", "scan matching", UNTRAINED, KISS)
 GAPS = (("<1s", 0.0, 1.0), ("1-10s", 1.0, 10.0), ("10-100s", 10.0, 100.0))
 GAPS = (*GAPS, (">=100s", 100.0, np.inf))
+# Finer bins for the plot of the error against the gap; every edge of GAPS is
+# one of them, so each coarse bin is a union of fine ones.
+FINE_GAPS = (0.0, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0)
+FINE_GAPS = (*FINE_GAPS, np.inf)
 
 
 def _blind(recording: dict) -> dict:
@@ -204,12 +208,14 @@ def _online_latency(model, test: dict) -> dict:
 
 def _relations(poses, relations) -> dict:
     """Relation error over the relations inside the span of ``poses``, and per
-    time gap between their two poses (``by_gap``).
+    time gap between their two poses: ``by_gap`` (the bins of :data:`GAPS`)
+    and ``by_gap_fine`` (those of :data:`FINE_GAPS`, for the plot).
 
-    The overall figures are pooled from the per-gap errors (the bins cover
-    every gap), so ``by_gap``'s means weighted by ``n`` are the overall mean by
-    construction. Poses and errors in radians: ``degrees=True`` would read the
-    predicted yaw as degrees and turn every relative translation.
+    Each relation is scored once, in its fine bin; the coarse bins and the
+    overall figures pool those errors, so ``by_gap``'s means weighted by ``n``
+    are the overall mean by construction. Poses and errors in radians:
+    ``degrees=True`` would read the predicted yaw as degrees and turn every
+    relative translation.
     """
     t0, t1 = poses["stamp"].iloc[0], poses["stamp"].iloc[-1]
     inside = relations[
@@ -219,32 +225,52 @@ def _relations(poses, relations) -> dict:
         & (relations["t2"] <= t1)
     ]
     gap = (inside["t2"] - inside["t1"]).abs()
-    trans, rot, by_gap = [], [], {}
+    fine = []  # (lo, hi, gaps, trans, rot) of each non-empty fine bin
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for label, lo, hi in GAPS:
-            part = inside[(gap >= lo) & (gap < hi)]
-            if not len(part):
-                continue
-            e = metrics.relation_error(poses, part, missing="skip", degrees=False)
-            trans.append(e.trans)
-            rot.append(e.rot)
-            by_gap[label] = {
-                "n": int(e.count),
-                "trans_m": round(e.trans_mean, 4),
-                "rot_deg": round(float(np.degrees(e.rot_mean)), 3),
-            }
-    if not trans:
+        for lo, hi in zip(FINE_GAPS[:-1], FINE_GAPS[1:]):
+            keep = (gap >= lo) & (gap < hi)
+            if keep.any():
+                e = metrics.relation_error(
+                    poses, inside[keep], missing="skip", degrees=False
+                )
+                fine.append((lo, hi, gap[keep].to_numpy(), e.trans, e.rot))
+    if not fine:
         raise ValueError(
             f"no benchmark relation lies inside the poses' span [{t0!r}, {t1!r}]"
         )
-    trans, rot = np.concatenate(trans), np.concatenate(rot)
+
+    def pooled(bins) -> dict:
+        trans = np.concatenate([b[3] for b in bins])
+        rot = np.concatenate([b[4] for b in bins])
+        return {
+            "n": int(trans.size),
+            "trans_m": round(float(trans.mean()), 4),
+            "rot_deg": round(float(np.degrees(rot.mean())), 3),
+        }
+
+    by_gap = {}
+    for label, lo, hi in GAPS:
+        bins = [b for b in fine if lo <= b[0] and b[1] <= hi]
+        if bins:
+            by_gap[label] = pooled(bins)
+    trans = np.concatenate([b[3] for b in fine])
+    rot = np.concatenate([b[4] for b in fine])
     return {
         "rel_trans_m": float(trans.mean()),
         "rel_trans_std_m": float(trans.std()),
         "rel_rot_deg": float(np.degrees(rot.mean())),
         "n_rel": int(trans.size),
         "by_gap": by_gap,
+        "by_gap_fine": [
+            {
+                "lo_s": lo,
+                "hi_s": hi,
+                "median_gap_s": float(np.median(gaps)),
+                **pooled([(lo, hi, gaps, t, r)]),
+            }
+            for lo, hi, gaps, t, r in fine
+        ],
     }
 
 

@@ -122,3 +122,66 @@ def write_trajectories(name: str, paths: dict, path: Path) -> bool:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return True
+
+
+# The rows of the error-against-gap figure (the localization section's names),
+# with their styles: the metric's floor, the odometry, the recommended model
+# and the peers with no training.
+GAP_STYLES = {
+    "dense target (metric floor)": {"color": "0.3", "ls": ":", "marker": "."},
+    "raw odometry": {"color": "C3", "marker": "s"},
+    "make_model preset=best": {"color": "C2", "marker": "o", "lw": 2.0},
+    "graph (untrained)": {"color": "C0", "marker": "^"},
+    "KISS-ICP (odometry prediction)": {"color": "C1", "marker": "v"},
+}
+GAP_RECORDINGS = {"intel": "Intel lab", "mit_csail": "MIT CSAIL"}
+
+
+def write_gap_plot(name: str, rows: list, path: Path) -> bool:
+    """Mean translation error per time-gap bin of the relations, one line per
+    method of :data:`GAP_STYLES` that has ``by_gap_fine`` (log-log axes)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lines = [
+        (r["method"], r["by_gap_fine"])
+        for r in rows
+        if r.get("method") in GAP_STYLES and r.get("by_gap_fine")
+    ]
+    if not lines:
+        return False
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for method, bins in lines:
+        gap = np.array([b["median_gap_s"] for b in bins], float)
+        err = np.array([np.nan if b["trans_m"] is None else b["trans_m"] for b in bins])
+        ok = np.isfinite(gap) & np.isfinite(err) & (gap > 0) & (err > 0)
+        ax.plot(gap[ok], err[ok], label=method, ms=4, **GAP_STYLES[method])
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("time between the two poses of a relation (s, median of the bin)")
+    ax.set_ylabel("mean translation error (m)")
+    title = GAP_RECORDINGS.get(name, name)
+    ax.set_title(f"{title}, test span: relation error against its time gap")
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def write_gap_plots(results: dict, folder: Path) -> list[Path]:
+    """``gap_error_<recording>.png`` in ``folder`` for each Freiburg recording
+    of the localization section; the paths written."""
+    section = results.get("sections", {}).get("localization", {})
+    if section.get("status") != "ok":
+        return []
+    written = []
+    for name in GAP_RECORDINGS:
+        rows = section.get(name, {}).get("rows", [])
+        path = Path(folder) / f"gap_error_{name}.png"
+        if write_gap_plot(name, rows, path):
+            written.append(path)
+    return written

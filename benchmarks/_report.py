@@ -336,6 +336,31 @@ LOCALIZATION_ROOM = {
 }
 
 
+def _by_gap_md(rows: list[dict]) -> list[str]:
+    """The relation error per time gap between the two poses (a table)."""
+    labels = list(dict.fromkeys(k for r in rows for k in r.get("by_gap", {})))
+    if not labels:
+        return []
+    records = [
+        {
+            "method": r["method"],
+            **{f"{k} (m)": r["by_gap"][k]["trans_m"] for k in r.get("by_gap", {})},
+            **{f"{k} n": r["by_gap"][k]["n"] for k in r.get("by_gap", {})},
+        }
+        for r in rows
+    ]
+    columns = {"method": "method"}
+    for k in labels:
+        columns[f"{k} (m)"] = f"{k} (m)"
+    columns.update({f"{k} n": f"n {k}" for k in labels})
+    return [
+        "Relation error (translation, m) per time gap between the two poses:",
+        "",
+        _table(records, columns),
+        "",
+    ]
+
+
 def localization_md(s: dict) -> list[str]:
     out = ["## 6. Held-out localization through make_model", ""]
     if (msg := _failed(s)) is not None:
@@ -353,6 +378,7 @@ def localization_md(s: dict) -> list[str]:
             "",
             _table(d["rows"], LOCALIZATION_FREIBURG),
             "",
+            *_by_gap_md(d["rows"]),
             f"Published (full run, all relations, not rerun): {published}.",
             "",
         ]

@@ -33,7 +33,10 @@ Run::
     python benchmarks/run.py --only intel optiodom
 
 Writes ``results.json`` (raw numbers, machine, versions, command, wall time),
-``results.md`` (tables) and ``accuracy.png`` into ``--out``. A figure that
+``results.md`` (tables), ``accuracy.png`` and, with the localization section,
+``localization_<recording>.png`` (test-span trajectories) and
+``gap_error_<recording>.png`` (the relation error against its time gap) into
+``--out``. A figure that
 cannot be measured is ``null`` with a reason; the run goes on.
 """
 
@@ -67,7 +70,7 @@ from _harness import (  # noqa: E402
     machine_info,
     write_json,
 )
-from _plot import write_plot, write_trajectories  # noqa: E402
+from _plot import write_gap_plots, write_plot, write_trajectories  # noqa: E402
 from _report import write_markdown  # noqa: E402
 
 SECTIONS = ("room", "intel", "optiodom", "speed", "scaling", "localization")
@@ -266,6 +269,9 @@ def main(argv=None) -> dict:
     _, reason = attempt(write_plot, results, args.out / "accuracy.png")
     if reason:
         print(f"accuracy.png not written: {reason}", flush=True)
+    _, reason = attempt(write_gap_plots, results, args.out)
+    if reason:
+        print(f"gap_error_*.png not written: {reason}", flush=True)
     for name, paths in state.get("trajectories", {}).items():
         target = args.out / f"localization_{name}.png"
         _, reason = attempt(write_trajectories, name, paths, target)

@@ -146,3 +146,66 @@ def test_per_gap_relation_errors_pool_to_the_overall_mean(localization):
     for label, lo, hi in localization.GAPS:
         want = expected[(gap >= lo) & (gap < hi)].mean()
         assert out["by_gap"][label]["trans_m"] == pytest.approx(want, abs=1e-4)
+    fine = out["by_gap_fine"]  # the plot's bins: every relation once, in order
+    assert sum(b["n"] for b in fine) == 100
+    assert all(b["lo_s"] <= b["median_gap_s"] < b["hi_s"] for b in fine)
+    assert [b["lo_s"] for b in fine] == sorted(b["lo_s"] for b in fine)
+    for b in fine:
+        want = expected[(gap >= b["lo_s"]) & (gap < b["hi_s"])].mean()
+        assert b["trans_m"] == pytest.approx(want, abs=1e-4)
+
+
+def _fake_rows():
+    """Rows as the localization section writes them, with made-up errors."""
+    rows = []
+    for k, method in enumerate(
+        (
+            "dense target (metric floor)",
+            "raw odometry",
+            "make_model preset=best",
+            "scan matching",  # not in the figure
+            "graph (untrained)",
+            "KISS-ICP (odometry prediction)",
+        )
+    ):
+        fine = [
+            {"lo_s": lo, "hi_s": hi, "median_gap_s": (lo + hi) / 2 or 0.1, "n": 3,
+             "trans_m": 0.01 * (k + 1) * (1 + lo), "rot_deg": 0.5}
+            for lo, hi in ((0.0, 0.5), (0.5, 1.0), (1.0, 2.0), (100.0, 200.0))
+        ]  # fmt: skip
+        by_gap = {"<1s": {"n": 6, "trans_m": 0.02, "rot_deg": 0.5}}
+        rows.append({"method": method, "rel_trans_m": 0.03, "n_rel": 12,
+                     "by_gap": by_gap, "by_gap_fine": fine})  # fmt: skip
+    rows[-1]["by_gap_fine"][0]["trans_m"] = None  # a bin with no figure
+    return rows
+
+
+def test_gap_plot_is_written_per_recording(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    import _plot
+    import _report
+
+    section = {
+        "status": "ok",
+        "intel": {"rows": _fake_rows()},
+        "mit_csail": {"rows": _fake_rows()},
+        "room": {"rows": [{"method": "raw odometry", "x_rmse_m": 0.1}]},
+    }
+    written = _plot.write_gap_plots({"sections": {"localization": section}}, tmp_path)
+    assert [p.name for p in written] == [
+        "gap_error_intel.png",
+        "gap_error_mit_csail.png",
+    ]
+    for path in written:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # nothing to draw: no file, no exception
+    assert not _plot.write_gap_plot(
+        "intel", [{"method": "raw odometry"}], tmp_path / "x.png"
+    )
+    assert not (tmp_path / "x.png").exists()
+    failed = {"sections": {"localization": {"status": "failed", "reason": "r"}}}
+    assert _plot.write_gap_plots(failed, tmp_path / "none") == []
+    # the report's per-gap table has a column per gap and a row per method
+    table = _report._by_gap_md(section["intel"]["rows"])
+    assert any("<1s (m)" in line for line in table)
+    assert sum("KISS-ICP" in line for line in table) == 1
