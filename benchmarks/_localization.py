@@ -185,21 +185,41 @@ def _fit_predict(train: dict, test: dict, method: str) -> tuple:
     return poses, info
 
 
-def _online_latency(model, test: dict) -> dict:
-    """p50 / p99 of one ``PoseTracker.stream`` update per test scan (1 thread)."""
+def stream_latencies(model, test: dict) -> np.ndarray:
+    """Seconds of each ``stream.update`` of a fitted ``preset="best"`` model
+    over the scans of ``test``, one at a time, from the first true pose (the
+    known start, as ``predict`` has it). The caller sets the torch threads.
+
+    The one home of the stream's latency: the harness's online columns and
+    ``bench_tracker_stream.py`` both measure here.
+    """
     from seq2seq_pose.localization import odometry_poses
 
     frame = model.sync_.transform({t: test[t] for t in model.inputs_})
     laser = model.inputs_[0]
     ranges = frame.filter(like=f"{laser}.range_").to_numpy()
     odometry = odometry_poses(frame, model.pose_.odometry)
-    stream = model.pose_.stream(start=np.zeros(3))
+    start = test["ground_truth"][["x", "y", "yaw"]].to_numpy(float)[0]
+    stream = model.pose_.stream(start=start)
     seconds = np.empty(len(frame))
     for k in range(len(frame)):
         begin = time.perf_counter()
         stream.update(ranges[k], odometry[k])
         seconds[k] = time.perf_counter() - begin
-    p50, p99 = np.percentile(1e3 * seconds, [50, 99])
+    return seconds
+
+
+def _online_latency(model, test: dict) -> dict:
+    """p50 / p99 of one ``PoseTracker.stream`` update per test scan (1 thread)."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        ms = 1e3 * stream_latencies(model, test)
+    finally:
+        torch.set_num_threads(threads)
+    p50, p99 = np.percentile(ms, [50, 99])
     return {
         "online_p50_ms": round(float(p50), 3),
         "online_p99_ms": round(float(p99), 3),

@@ -4,6 +4,8 @@ No figure is checked (they are timings); the scripts must run, from a
 checkout, with the shared preamble, and print their table.
 """
 
+import functools
+import json
 import os
 import subprocess
 import sys
@@ -36,6 +38,7 @@ TINY = {
     "bench_ros.py": ["--window", "5"],
     "bench_streaming.py": ["--fit-duration", "6", "--duration", "5"],
     "bench_thesis_preset.py": ["--variants", "defaults", "--epochs", "1"],
+    "bench_tracker_stream.py": ["--simulated", "12"],
 }  # fmt: skip
 
 
@@ -45,9 +48,10 @@ def test_every_script_has_tiny_settings():
     )
 
 
-@pytest.mark.parametrize("script", sorted(TINY))
-def test_script_runs_on_tiny_settings(script):
-    done = subprocess.run(
+@functools.cache
+def _run(script: str) -> subprocess.CompletedProcess:
+    """One run of ``script`` on its tiny settings (shared by the tests)."""
+    return subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / script), *TINY[script]],
         capture_output=True,
         text=True,
@@ -55,8 +59,30 @@ def test_script_runs_on_tiny_settings(script):
         env={**os.environ, "PYTHONPATH": str(ROOT)},
         cwd=ROOT,
     )
+
+
+@pytest.mark.parametrize("script", sorted(TINY))
+def test_script_runs_on_tiny_settings(script):
+    done = _run(script)
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.strip()
+
+
+def test_tracker_stream_reports_every_update_and_the_throughput():
+    done = _run("bench_tracker_stream.py")
+    assert done.returncode == 0, done.stderr[-3000:]
+    lines = done.stdout.strip().splitlines()
+    r = json.loads(lines[-1])
+    # 12 s at the model's laser rate, the last 40 %: one update per test scan
+    assert r["updates"] == r["predict_scans"] > 0
+    assert r["train_scans"] > r["updates"]
+    assert 0 < r["p50_ms"] <= r["p90_ms"] <= r["p99_ms"] <= r["max_ms"]
+    assert r["predict_scans_per_s"] > 0 and r["fit_s"] > 0
+    assert r["torch_threads"] == 1
+    assert len(r["loadavg_before"]) == len(r["loadavg_after"]) == 3
+    assert r["selected"] not in ("", "None")
+    assert any(line.startswith("stream: ") and "p99" in line for line in lines)
+    assert any(line.startswith("machine: ") for line in lines)
 
 
 @pytest.mark.parametrize("script", sorted(TINY))
