@@ -58,18 +58,24 @@ MODES = {
     ),
     "quick": Settings(
         mode="quick",
-        room_durations=(150.0, 60.0),
-        epochs=(20, 5),
-        intel_crop=None,
-        icp_selection_rows=1500,
+        # Sized to finish in under 10 minutes on 2 shared cores (the sections
+        # timed one by one: the networks' fits on Intel's full training span
+        # and the pose graph's on Intel dominated a run of over 30 minutes).
+        room_durations=(60.0, 30.0),
+        epochs=(10, 3),
+        intel_crop=300.0,
+        icp_selection_rows=600,
         latency_steps=200,
-        memory_durations=(150.0, 60.0),
-        scaling_train_base=30.0,
+        memory_durations=(60.0, 30.0),
+        scaling_train_base=10.0,
         scaling_predict_base=30.0,
         scaling_factors=(1, 4, 16),
         notes=(
-            "quick: shorter simulated runs and fewer epochs than the thesis; "
-            "accuracy is not comparable with the thesis figures",
+            "quick: shorter simulated runs, the first 300 s of Intel and fewer "
+            "epochs than the thesis; the localization section on MIT CSAIL, "
+            "OptiOdom and a short simulated room only, with the recommended "
+            "model and the peers; accuracy is not comparable with the thesis "
+            "figures",
         ),
     ),
     "full": Settings(

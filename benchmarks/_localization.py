@@ -62,7 +62,7 @@ METHODS = (
     KISS,
 )
 # --quick: the recommended model and the peers only.
-QUICK_METHODS = ("make_model preset=best", "scan matching", UNTRAINED, KISS)
+QUICK_METHODS = ("make_model preset=best", UNTRAINED, KISS)
 GAPS = (("<1s", 0.0, 1.0), ("1-10s", 1.0, 10.0), ("10-100s", 10.0, 100.0))
 GAPS = (*GAPS, (">=100s", 100.0, np.inf))
 # Finer bins for the plot of the error against the gap; every edge of GAPS is
@@ -360,7 +360,8 @@ def freiburg(name: str, methods=METHODS, trajectories=None) -> dict:
         )
         if method in PLOTTED:
             kept[method] = poses
-        print(f"    {name}: {rows[-1]}", flush=True)
+        shown = {k: v for k, v in rows[-1].items() if k != "by_gap_fine"}
+        print(f"    {name}: {shown}", flush=True)
     if trajectories is not None:
         trajectories[name] = {
             label: frame[["x", "y"]].to_numpy(float) for label, frame in kept.items()
@@ -442,21 +443,25 @@ def optiodom() -> dict:
 
 
 def section(settings, trajectories=None) -> dict:
-    """All data sets of the mode: tiny (tests) runs the room only, briefly."""
+    """All data sets of the mode: tiny (tests) runs the room only, briefly;
+    quick leaves Intel out (the pose graph's fit, predict and stream on its
+    8170 + 5461 scans alone took over 10 minutes on 2 shared cores) and runs
+    the recommended model and the peers only, on a shorter room."""
     if settings.mode == "tiny":
         return {"room": room(30.0, settings.seed, ("make_model preset=best",))}
     full = settings.mode == "full"
-    duration = 600.0 if full else 300.0
     methods = METHODS if full else QUICK_METHODS
-    return {
-        "intel": freiburg("intel", methods, trajectories=trajectories),
-        # The thesis networks on MIT CSAIL only: on Intel's 8169 training
-        # scans their fit alone takes over 10 minutes here.
-        "mit_csail": freiburg(
-            "mit_csail",
-            (*methods, THESIS) if full else methods,
-            trajectories=trajectories,
-        ),
-        "optiodom": optiodom(),
-        "room": room(duration, settings.seed, [m for m in methods if m != KISS]),
-    }
+    out = {}
+    if full:
+        out["intel"] = freiburg("intel", methods, trajectories=trajectories)
+    # The thesis networks on MIT CSAIL only: on Intel's 8169 training scans
+    # their fit alone takes over 10 minutes here.
+    out["mit_csail"] = freiburg(
+        "mit_csail",
+        (*methods, THESIS) if full else methods,
+        trajectories=trajectories,
+    )
+    out["optiodom"] = optiodom()
+    duration = 600.0 if full else 120.0
+    out["room"] = room(duration, settings.seed, [m for m in methods if m != KISS])
+    return out

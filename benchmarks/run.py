@@ -20,7 +20,10 @@ Sections (``--only`` picks some):
    the dense target and the published figures beside) and the simulated room
    trained on the true pose; the recommended ``preset="best"``, what it
    selected, and each of its candidates alone (scan matching alone is the
-   scan-to-local-map peer). See ``_localization.py``.
+   scan-to-local-map peer), and the peers with no training (KISS-ICP, the
+   pose graph without ground truth); ``--quick``: MIT CSAIL, OptiOdom and a
+   120 s room, the recommended model and the peers only. See
+   ``_localization.py``.
 
 Sections 1 and 2 run every configuration of :data:`peers.REGISTRY` (wheel
 odometry, ICP odometry, kNN, gradient boosting, the thesis pipelines, the
@@ -246,9 +249,16 @@ def main(argv=None) -> dict:
         "sections": {},
     }
     state: dict = {"configs": args.configs}
+    meta = results["meta"]
+    print(
+        f"mode {settings.mode}: {meta['cpu_model']}, {meta['usable_cores']} usable "
+        f"cores, {meta['torch_threads']} torch threads, load average "
+        f"{meta['loadavg_start']}",
+        flush=True,
+    )
     for name in args.only or SECTIONS:
-        print(f"[{time.perf_counter() - begin:6.0f} s] {name} ...", flush=True)
         start, load = time.perf_counter(), loadavg()
+        print(f"[{start - begin:6.0f} s] {name} ... (load average {load})", flush=True)
         value, reason = attempt(BUILDERS[name], settings, state)
         section = (
             {"status": "ok", **value}
@@ -277,8 +287,11 @@ def main(argv=None) -> dict:
         _, reason = attempt(write_trajectories, name, paths, target)
         if reason:
             print(f"{target.name} not written: {reason}", flush=True)
+    meta = results["meta"]
     print(
-        f"done in {results['meta']['wall_s']:.0f} s: {args.out}/results.md", flush=True
+        f"done in {meta['wall_s']:.0f} s (load average {meta['loadavg_start']} at "
+        f"the start, {meta['loadavg_end']} at the end): {args.out}/results.md",
+        flush=True,
     )
     return results
 
