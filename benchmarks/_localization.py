@@ -62,9 +62,13 @@ METHODS = (
     KISS,
 )
 # --quick: the recommended model and the peers only.
-QUICK_METHODS = ("make_model preset=best", "scan matching", UNTRAINED, KISS)
+QUICK_METHODS = ("make_model preset=best", UNTRAINED, KISS)
 GAPS = (("<1s", 0.0, 1.0), ("1-10s", 1.0, 10.0), ("10-100s", 10.0, 100.0))
 GAPS = (*GAPS, (">=100s", 100.0, np.inf))
+# Finer bins for the plot of the error against the gap; every edge of GAPS is
+# one of them, so each coarse bin is a union of fine ones.
+FINE_GAPS = (0.0, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0)
+FINE_GAPS = (*FINE_GAPS, np.inf)
 
 
 def _blind(recording: dict) -> dict:
@@ -181,21 +185,41 @@ def _fit_predict(train: dict, test: dict, method: str) -> tuple:
     return poses, info
 
 
-def _online_latency(model, test: dict) -> dict:
-    """p50 / p99 of one ``PoseTracker.stream`` update per test scan (1 thread)."""
+def stream_latencies(model, test: dict) -> np.ndarray:
+    """Seconds of each ``stream.update`` of a fitted ``preset="best"`` model
+    over the scans of ``test``, one at a time, from the first true pose (the
+    known start, as ``predict`` has it). The caller sets the torch threads.
+
+    The one home of the stream's latency: the harness's online columns and
+    ``bench_tracker_stream.py`` both measure here.
+    """
     from seq2seq_pose.localization import odometry_poses
 
     frame = model.sync_.transform({t: test[t] for t in model.inputs_})
     laser = model.inputs_[0]
     ranges = frame.filter(like=f"{laser}.range_").to_numpy()
     odometry = odometry_poses(frame, model.pose_.odometry)
-    stream = model.pose_.stream(start=np.zeros(3))
+    start = test["ground_truth"][["x", "y", "yaw"]].to_numpy(float)[0]
+    stream = model.pose_.stream(start=start)
     seconds = np.empty(len(frame))
     for k in range(len(frame)):
         begin = time.perf_counter()
         stream.update(ranges[k], odometry[k])
         seconds[k] = time.perf_counter() - begin
-    p50, p99 = np.percentile(1e3 * seconds, [50, 99])
+    return seconds
+
+
+def _online_latency(model, test: dict) -> dict:
+    """p50 / p99 of one ``PoseTracker.stream`` update per test scan (1 thread)."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        ms = 1e3 * stream_latencies(model, test)
+    finally:
+        torch.set_num_threads(threads)
+    p50, p99 = np.percentile(ms, [50, 99])
     return {
         "online_p50_ms": round(float(p50), 3),
         "online_p99_ms": round(float(p99), 3),
@@ -203,6 +227,16 @@ def _online_latency(model, test: dict) -> dict:
 
 
 def _relations(poses, relations) -> dict:
+    """Relation error over the relations inside the span of ``poses``, and per
+    time gap between their two poses: ``by_gap`` (the bins of :data:`GAPS`)
+    and ``by_gap_fine`` (those of :data:`FINE_GAPS`, for the plot).
+
+    Each relation is scored once, in its fine bin; the coarse bins and the
+    overall figures pool those errors, so ``by_gap``'s means weighted by ``n``
+    are the overall mean by construction. Poses and errors in radians:
+    ``degrees=True`` would read the predicted yaw as degrees and turn every
+    relative translation.
+    """
     t0, t1 = poses["stamp"].iloc[0], poses["stamp"].iloc[-1]
     inside = relations[
         (relations["t1"] >= t0)
@@ -210,26 +244,53 @@ def _relations(poses, relations) -> dict:
         & (relations["t1"] <= t1)
         & (relations["t2"] <= t1)
     ]
+    gap = (inside["t2"] - inside["t1"]).abs()
+    fine = []  # (lo, hi, gaps, trans, rot) of each non-empty fine bin
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        err = metrics.relation_error(poses, inside, missing="skip", degrees=False)
-        gap = (inside["t2"] - inside["t1"]).abs()
-        by_gap = {}
-        for label, lo, hi in GAPS:
-            part = inside[(gap >= lo) & (gap < hi)]
-            if len(part):
-                e = metrics.relation_error(poses, part, missing="skip", degrees=False)
-                by_gap[label] = {
-                    "n": int(e.count),
-                    "trans_m": round(e.trans_mean, 4),
-                    "rot_deg": round(float(np.degrees(e.rot_mean)), 3),
-                }
+        for lo, hi in zip(FINE_GAPS[:-1], FINE_GAPS[1:]):
+            keep = (gap >= lo) & (gap < hi)
+            if keep.any():
+                e = metrics.relation_error(
+                    poses, inside[keep], missing="skip", degrees=False
+                )
+                fine.append((lo, hi, gap[keep].to_numpy(), e.trans, e.rot))
+    if not fine:
+        raise ValueError(
+            f"no benchmark relation lies inside the poses' span [{t0!r}, {t1!r}]"
+        )
+
+    def pooled(bins) -> dict:
+        trans = np.concatenate([b[3] for b in bins])
+        rot = np.concatenate([b[4] for b in bins])
+        return {
+            "n": int(trans.size),
+            "trans_m": round(float(trans.mean()), 4),
+            "rot_deg": round(float(np.degrees(rot.mean())), 3),
+        }
+
+    by_gap = {}
+    for label, lo, hi in GAPS:
+        bins = [b for b in fine if lo <= b[0] and b[1] <= hi]
+        if bins:
+            by_gap[label] = pooled(bins)
+    trans = np.concatenate([b[3] for b in fine])
+    rot = np.concatenate([b[4] for b in fine])
     return {
-        "rel_trans_m": err.trans_mean,
-        "rel_trans_std_m": err.trans_std,
-        "rel_rot_deg": float(np.degrees(err.rot_mean)),
-        "n_rel": int(err.count),
+        "rel_trans_m": float(trans.mean()),
+        "rel_trans_std_m": float(trans.std()),
+        "rel_rot_deg": float(np.degrees(rot.mean())),
+        "n_rel": int(trans.size),
         "by_gap": by_gap,
+        "by_gap_fine": [
+            {
+                "lo_s": lo,
+                "hi_s": hi,
+                "median_gap_s": float(np.median(gaps)),
+                **pooled([(lo, hi, gaps, t, r)]),
+            }
+            for lo, hi, gaps, t, r in fine
+        ],
     }
 
 
@@ -299,7 +360,8 @@ def freiburg(name: str, methods=METHODS, trajectories=None) -> dict:
         )
         if method in PLOTTED:
             kept[method] = poses
-        print(f"    {name}: {rows[-1]}", flush=True)
+        shown = {k: v for k, v in rows[-1].items() if k != "by_gap_fine"}
+        print(f"    {name}: {shown}", flush=True)
     if trajectories is not None:
         trajectories[name] = {
             label: frame[["x", "y"]].to_numpy(float) for label, frame in kept.items()
@@ -381,21 +443,25 @@ def optiodom() -> dict:
 
 
 def section(settings, trajectories=None) -> dict:
-    """All data sets of the mode: tiny (tests) runs the room only, briefly."""
+    """All data sets of the mode: tiny (tests) runs the room only, briefly;
+    quick leaves Intel out (the pose graph's fit, predict and stream on its
+    8170 + 5461 scans alone took over 10 minutes on 2 shared cores) and runs
+    the recommended model and the peers only, on a shorter room."""
     if settings.mode == "tiny":
         return {"room": room(30.0, settings.seed, ("make_model preset=best",))}
     full = settings.mode == "full"
-    duration = 600.0 if full else 300.0
     methods = METHODS if full else QUICK_METHODS
-    return {
-        "intel": freiburg("intel", methods, trajectories=trajectories),
-        # The thesis networks on MIT CSAIL only: on Intel's 8169 training
-        # scans their fit alone takes over 10 minutes here.
-        "mit_csail": freiburg(
-            "mit_csail",
-            (*methods, THESIS) if full else methods,
-            trajectories=trajectories,
-        ),
-        "optiodom": optiodom(),
-        "room": room(duration, settings.seed, [m for m in methods if m != KISS]),
-    }
+    out = {}
+    if full:
+        out["intel"] = freiburg("intel", methods, trajectories=trajectories)
+    # The thesis networks on MIT CSAIL only: on Intel's 8169 training scans
+    # their fit alone takes over 10 minutes here.
+    out["mit_csail"] = freiburg(
+        "mit_csail",
+        (*methods, THESIS) if full else methods,
+        trajectories=trajectories,
+    )
+    out["optiodom"] = optiodom()
+    duration = 600.0 if full else 120.0
+    out["room"] = room(duration, settings.seed, [m for m in methods if m != KISS])
+    return out

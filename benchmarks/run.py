@@ -20,7 +20,10 @@ Sections (``--only`` picks some):
    the dense target and the published figures beside) and the simulated room
    trained on the true pose; the recommended ``preset="best"``, what it
    selected, and each of its candidates alone (scan matching alone is the
-   scan-to-local-map peer). See ``_localization.py``.
+   scan-to-local-map peer), and the peers with no training (KISS-ICP, the
+   pose graph without ground truth); ``--quick``: MIT CSAIL, OptiOdom and a
+   120 s room, the recommended model and the peers only. See
+   ``_localization.py``.
 
 Sections 1 and 2 run every configuration of :data:`peers.REGISTRY` (wheel
 odometry, ICP odometry, kNN, gradient boosting, the thesis pipelines, the
@@ -33,7 +36,10 @@ Run::
     python benchmarks/run.py --only intel optiodom
 
 Writes ``results.json`` (raw numbers, machine, versions, command, wall time),
-``results.md`` (tables) and ``accuracy.png`` into ``--out``. A figure that
+``results.md`` (tables), ``accuracy.png`` and, with the localization section,
+``localization_<recording>.png`` (test-span trajectories) and
+``gap_error_<recording>.png`` (the relation error against its time gap) into
+``--out``. A figure that
 cannot be measured is ``null`` with a reason; the run goes on.
 """
 
@@ -67,7 +73,7 @@ from _harness import (  # noqa: E402
     machine_info,
     write_json,
 )
-from _plot import write_plot, write_trajectories  # noqa: E402
+from _plot import write_gap_plots, write_plot, write_trajectories  # noqa: E402
 from _report import write_markdown  # noqa: E402
 
 SECTIONS = ("room", "intel", "optiodom", "speed", "scaling", "localization")
@@ -243,9 +249,16 @@ def main(argv=None) -> dict:
         "sections": {},
     }
     state: dict = {"configs": args.configs}
+    meta = results["meta"]
+    print(
+        f"mode {settings.mode}: {meta['cpu_model']}, {meta['usable_cores']} usable "
+        f"cores, {meta['torch_threads']} torch threads, load average "
+        f"{meta['loadavg_start']}",
+        flush=True,
+    )
     for name in args.only or SECTIONS:
-        print(f"[{time.perf_counter() - begin:6.0f} s] {name} ...", flush=True)
         start, load = time.perf_counter(), loadavg()
+        print(f"[{start - begin:6.0f} s] {name} ... (load average {load})", flush=True)
         value, reason = attempt(BUILDERS[name], settings, state)
         section = (
             {"status": "ok", **value}
@@ -266,13 +279,19 @@ def main(argv=None) -> dict:
     _, reason = attempt(write_plot, results, args.out / "accuracy.png")
     if reason:
         print(f"accuracy.png not written: {reason}", flush=True)
+    _, reason = attempt(write_gap_plots, results, args.out)
+    if reason:
+        print(f"gap_error_*.png not written: {reason}", flush=True)
     for name, paths in state.get("trajectories", {}).items():
         target = args.out / f"localization_{name}.png"
         _, reason = attempt(write_trajectories, name, paths, target)
         if reason:
             print(f"{target.name} not written: {reason}", flush=True)
+    meta = results["meta"]
     print(
-        f"done in {results['meta']['wall_s']:.0f} s: {args.out}/results.md", flush=True
+        f"done in {meta['wall_s']:.0f} s (load average {meta['loadavg_start']} at "
+        f"the start, {meta['loadavg_end']} at the end): {args.out}/results.md",
+        flush=True,
     )
     return results
 
