@@ -36,6 +36,15 @@ __all__ = ["FusionRun", "GraphCandidate"]
 _REFRESH = 50
 
 
+def _rows_of(array, rows):
+    """``array[rows]``, a view where the rows are consecutive (a whole run:
+    a copy of a long recording's beams is hundreds of MiB)."""
+    rows = np.asarray(rows)
+    if len(rows) and np.array_equal(rows, np.arange(rows[0], rows[0] + len(rows))):
+        return array[rows[0] : rows[0] + len(rows)]
+    return array[rows]
+
+
 class FusionRun:
     """One run through the pose graph: one row in, its pose out.
 
@@ -218,7 +227,7 @@ class GraphCandidate:
 
     def run_rows(self, data, rows, start):
         """Run the graph over ``rows``: the run, and each row's online pose."""
-        ranges = data["ranges"][rows]
+        ranges = _rows_of(data["ranges"], rows)
         odom, match, ok = data["odom"][rows], data["match"][rows], data["ok"][rows]
         anchors, motions = data["anchor"][rows] - rows[0], data["anchor_motion"][rows]
         run = self.run(data["matcher"], ranges.shape[1], np.asarray(start, np.float64))
