@@ -166,6 +166,7 @@ class GraphCandidate:
     """
 
     name = "graph"  # or another of the tracker's graphs
+    trained = True  # learns its noise (files of earlier releases: they did)
 
     def __init__(
         self,
@@ -190,7 +191,7 @@ class GraphCandidate:
         self.name = name or ("graph" if use_map else "graph without map")
 
     def fit(self, data, truth, rows, stamps=None):
-        if truth is None or not getattr(self, "trained", True):  # older files: True
+        if truth is None or not self.trained:
             return self
         # Keyframe rows relative to the fitting rows (all before ``rows[-1]``).
         anchors = data["anchor"][rows] - rows[0]

@@ -121,16 +121,14 @@ class LoopCloser:
                 keys = estimates(self.nodes)
             # The newest keyframe is not in the graph's estimates yet: its guess.
             at = pose if j >= len(keys) else keys[j]
-            gate = None
-            if uncertainty is not None:
-                gate = lambda j=j: uncertainty(self.nodes[j])  # noqa: E731
-            found = self._verify(c, keys, self.points[j], at, gate)
+            found = self._verify(c, j, keys, at, uncertainty)
             if found is not None:
                 loops.append((self.nodes[c], self.nodes[j], found))
         return loops
 
-    def _verify(self, c, keys, points, pose, uncertainty):
-        """The pose of the scan in the frame of keyframe ``c``, or None."""
+    def _verify(self, c, k, keys, pose, uncertainty):
+        """The pose of keyframe ``k``'s scan (estimated at ``pose``) in the
+        frame of keyframe ``c``, or None."""
         half = int(self.s["submap"]) // 2
         lo, hi = max(0, c - half), min(len(self.nodes), c + half + 1)
         parts = []
@@ -142,12 +140,12 @@ class LoopCloser:
             self.params, self.geometry, self.n_beams, np.vstack(parts)[:, :2], wide=True
         )
         guess = geometry.relative(keys[c], pose)
-        matched, _, ok = submap.register(points, guess)
+        matched, _, ok = submap.register(self.points[k], guess)
         if not ok:
             return None
         if uncertainty is not None:
             e = geometry.relative(guess, matched)
-            cov = uncertainty()
+            cov = uncertainty(self.nodes[k])
             if float(e @ np.linalg.solve(cov, e)) > self.s["gate"]:
                 return None
         return matched
