@@ -9,6 +9,7 @@ and fits the orientation and the position pipelines of
 
 from __future__ import annotations
 
+import itertools
 import re
 import time
 import warnings
@@ -419,15 +420,33 @@ class PoseModel(BaseEstimator):
             # laser other than the training one is synchronized as it is:
             # the tracker works in scan-point space and adapts to it.
             sync = self._sync(self.inputs_).fit(topics) if changed else self.sync_
-            frame = sync.transform(topics)
+            chunks = getattr(self.pose_, "predict_chunks", None)
+            if chunk_size is None or chunks is None:
+                frames = iter([sync.transform(topics)])
+            else:  # one stream through the chunks: the same poses
+                frames = self._synced_chunks(topics, int(chunk_size), sync)
+                n = len(topics[sync.reference])
+                frames = iter(_progress(frames, -(-n // chunk_size), progress))
+            first = next(frames)
             if start is None:
-                start = self.start_pose(rec, frame[STAMP].iloc[0])
-            poses = self.pose_.predict(
-                frame, start=start, **_smooth(self.pose_, smooth)
-            )
+                start = self.start_pose(rec, first[STAMP].iloc[0])
+            stamps = []
+
+            def read(frames):
+                for frame in frames:
+                    stamps.append(frame[STAMP].to_numpy())
+                    yield frame
+
+            frames = read(itertools.chain([first], frames))
+            smooth = _smooth(self.pose_, smooth)
+            if chunks is None:
+                poses = self.pose_.predict(next(frames), start=start, **smooth)
+            else:
+                with _each_warning_once():
+                    poses = chunks(frames, start=start, **smooth)
             return pd.DataFrame(
                 {
-                    STAMP: frame[STAMP].to_numpy(),
+                    STAMP: np.concatenate(stamps),
                     "x": poses[:, 0],
                     "y": poses[:, 1],
                     "yaw": wrap_angle(poses[:, 2]),
@@ -483,30 +502,32 @@ class PoseModel(BaseEstimator):
             start, motion_between(recording[odometry], stamps[k], stamp)
         )
 
-    def _synced_chunks(self, topics: dict, chunk_size: int):
-        """Synchronized frames of consecutive blocks of ``chunk_size`` reference rows.
+    def _synced_chunks(self, topics: dict, chunk_size: int, sync=None):
+        """Synchronized frames of consecutive blocks of ``chunk_size`` reference rows
+        (by ``sync``, default the fitted ``sync_``).
 
         Each block gets, of every other topic, the messages inside its time
         span plus the one just before and the one just after: all that any
         matching method looks at, so the rows equal those of one transform.
         """
-        reference = topics[self.sync_.reference]
+        sync = self.sync_ if sync is None else sync
+        reference = topics[sync.reference]
         stamps = {t: f[STAMP].to_numpy() for t, f in topics.items()}
-        ref_stamps = stamps[self.sync_.reference]
+        ref_stamps = stamps[sync.reference]
         no_match, produced = None, False
         for start in range(0, len(reference), chunk_size):
             stop = min(start + chunk_size, len(reference))
             t0, t1 = ref_stamps[start], ref_stamps[stop - 1]
             block = {}
             for topic, frame in topics.items():
-                if topic == self.sync_.reference:
+                if topic == sync.reference:
                     block[topic] = frame.iloc[start:stop]
                     continue
                 lo = max(int(np.searchsorted(stamps[topic], t0, "left")) - 1, 0)
                 hi = int(np.searchsorted(stamps[topic], t1, "right")) + 1
                 block[topic] = frame.iloc[lo:hi]
             try:
-                frame = self.sync_.transform(block)
+                frame = sync.transform(block)
             except RecordingError as exc:
                 if "could be matched" not in str(exc):
                     raise

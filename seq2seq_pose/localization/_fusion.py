@@ -29,11 +29,15 @@ from ._loops import LOOP_DEFAULTS, LoopCloser
 from ._noise import DEFAULT_NOISE, fit_noise_models, step_sigmas
 from ._registration import ScanToMap, map_points
 
-__all__ = ["FusionRun", "GraphCandidate"]
+__all__ = ["SEGMENT", "FusionRun", "GraphCandidate"]
 
 # Refresh the cached keyframe estimates this often (in keyframes) between
 # loop closures: they move little without one.
 _REFRESH = 50
+
+# Rows one graph holds: 10 minutes of a 10 Hz laser. Then its rows are frozen
+# (see FusionRun); the shipped recordings' test spans are shorter.
+SEGMENT = 6000
 
 
 def _rows_of(array, rows):
@@ -47,6 +51,15 @@ def _rows_of(array, rows):
 
 class FusionRun:
     """One run through the pose graph: one row in, its pose out.
+
+    The graph holds at most ``segment`` rows. Then its rows are frozen at
+    their smoothed estimates and a new graph goes on from the last one, with
+    that pose's marginal covariance as its prior: GTSAM's iSAM2 (4.3) walks
+    its whole Bayes tree in every update, so an update costs time in
+    proportion to the rows held, and each row holds ~10 KiB. A frozen row is
+    no longer smoothed, but it stays a place to close loops on: a loop to a
+    frozen keyframe, and a matcher factor from a frozen keyframe, become
+    unary factors on the new row, as a map registration is.
 
     Parameters
     ----------
@@ -65,22 +78,50 @@ class FusionRun:
         Cauchy scale (in sigmas) of the motion factors (odometry, matcher);
         the map and loop factors have scale 1: a registration that went wrong
         is a gross error, a motion a few sigmas off is not.
+    segment : int, default=SEGMENT
+        Rows a graph holds before its rows are frozen (at least 2).
     """
 
-    def __init__(self, noise, start, points_of, localizer=None, loops=None, robust=3.0):
+    def __init__(
+        self,
+        noise,
+        start,
+        points_of,
+        localizer=None,
+        loops=None,
+        robust=3.0,
+        segment=SEGMENT,
+    ):
         self.noise, self.points_of = noise, points_of
         self.localizer, self.loops = localizer, loops
         self.robust = robust
+        self.segment = max(int(segment), 2)
         self.graph = PoseGraph(start, robust=1.0)
+        self.past = np.zeros((0, 3))  # the frozen rows' poses
         self.pose = self.graph.update()
         self.keys = np.zeros((0, 3))  # cached estimates of the keyframes
         self.fresh = 0
         self.map_hits: list[tuple[int, np.ndarray]] = []
         self.loop_hits: list[tuple[int, int, np.ndarray]] = []
 
+    @property
+    def rows(self) -> int:
+        """Rows added so far."""
+        return len(self.past) + self.graph.n
+
+    def _poses(self, rows) -> np.ndarray:
+        """Current estimates of ``rows`` (frozen or in the graph)."""
+        rows = np.asarray(rows, dtype=np.int64)
+        out = np.empty((len(rows), 3))
+        frozen = rows < len(self.past)
+        out[frozen] = self.past[rows[frozen]]
+        if not frozen.all():
+            out[~frozen] = self.graph.poses(rows[~frozen] - len(self.past))
+        return out
+
     def _estimates(self, nodes):
         if len(self.keys) != len(nodes) or self.fresh >= _REFRESH:
-            self.keys, self.fresh = self.graph.poses(nodes), 0
+            self.keys, self.fresh = self._poses(nodes), 0
         return self.keys
 
     def _gate(self, node) -> np.ndarray:
@@ -88,14 +129,34 @@ class FusionRun:
         graph's uncertainty of it and the loop's own noise. The newest node
         is not optimized yet: the uncertainty of the one before."""
         s = self.noise["loop"]
-        cov = self.graph.covariance(min(node, self.graph.n - 2))
+        k = min(node - len(self.past), self.graph.n - 2)
+        cov = self.graph.covariance(max(k, 0))
         return cov + np.diag([s[0] ** 2, s[0] ** 2, s[1] ** 2])
+
+    def _tie(self, i, k, motion, sigmas, **kw) -> None:
+        """Row ``k`` (in the graph) seen from row ``i`` is ``motion``: a
+        between-factor, or a unary factor where ``i`` is frozen."""
+        off = len(self.past)
+        if i >= off:
+            self.graph.between(i - off, k - off, motion, sigmas, **kw)
+        else:
+            pose = geometry.compose(self.past[i], motion)
+            self.graph.prior(k - off, pose, sigmas, **kw)
+
+    def _freeze(self) -> None:
+        """Freeze the graph's rows but the last; go on from it."""
+        graph = self.graph
+        poses = graph.trajectory()
+        cov = graph.covariance(graph.n - 1)
+        self.past = np.vstack([self.past, poses[:-1]])
+        self.graph = PoseGraph(poses[-1], robust=1.0, start_covariance=cov)
+        self.pose = self.graph.update()
 
     def first_scan(self, ranges) -> None:
         """The scan of the first row: a keyframe that later ones may close on."""
         if self.loops is not None and ranges is not None:
             self.loops.step(0, self.points_of(ranges), self.pose, self._estimates)
-            self.keys = self.graph.poses(self.loops.nodes)
+            self.keys = self._poses(self.loops.nodes)
 
     def update(self, ranges, u_odom, u_match=None, anchor=None) -> np.ndarray:
         """The pose of the next row.
@@ -112,6 +173,8 @@ class FusionRun:
             Where the front end trusts it: the row of its keyframe (of this
             run) and the motion from it.
         """
+        if self.graph.n >= self.segment:
+            self._freeze()
         graph, noise = self.graph, self.noise
         u_odom = np.asarray(u_odom, np.float64)
         # Registered from the front end's own motion where it has one.
@@ -121,28 +184,32 @@ class FusionRun:
         z, registered = None, False
         if self.localizer is not None and points is not None:
             z, _, registered = self.localizer.register(points, guess)
-        k = graph.add_node(guess)
+        off = len(self.past)
+        k = graph.add_node(guess) + off
         kw = {"robust": self.robust}
-        graph.between(k - 1, k, u_odom, step_sigmas(noise["odometry"], u_odom)[0], **kw)
+        sigmas = step_sigmas(noise["odometry"], u_odom)[0]
+        graph.between(k - off - 1, k - off, u_odom, sigmas, **kw)
         if anchor is not None and 0 <= anchor[0] < k:
             row, motion = anchor
-            sigmas = step_sigmas(noise["matcher"], motion)[0]
-            graph.between(row, k, motion, sigmas, **kw)
+            self._tie(row, k, motion, step_sigmas(noise["matcher"], motion)[0], **kw)
         if registered:
             s = noise["map"]
-            graph.prior(k, z, (s[0], s[0], s[1]))
+            graph.prior(k - off, z, (s[0], s[0], s[1]))
             self.map_hits.append((k, z))
         loops = []
         if self.loops is not None and points is not None:
-            loops = self.loops.step(k, points, guess, self._estimates, self._gate)
-            for i, j, z in loops:
-                s = noise["loop"]
-                graph.between(i, j, z, (s[0], s[0], s[1]))
+            found = self.loops.step(k, points, guess, self._estimates, self._gate)
+            s = noise["loop"]
+            for i, j, z in found:
+                if j < off:  # found on a row frozen since: too late
+                    continue
+                self._tie(i, j, z, (s[0], s[0], s[1]))
                 self.loop_hits.append((i, j, z))
+                loops.append((i, j, z))
         self.pose = graph.update(iterations=3 if loops else 1)
         if self.loops is not None and self.loops.nodes and self.loops.nodes[-1] == k:
             if loops:  # a loop moves the old keyframes: read them again
-                self.keys = graph.poses(self.loops.nodes)
+                self.keys = self._poses(self.loops.nodes)
                 self.fresh = 0
             else:
                 self.keys = np.vstack([self.keys, self.pose[None]])
@@ -150,8 +217,9 @@ class FusionRun:
         return self.pose
 
     def trajectory(self) -> np.ndarray:
-        """Every row's pose as the graph has it now (smoothed)."""
-        return self.graph.trajectory()
+        """Every row's pose as the graph has it now (smoothed; frozen rows as
+        they were frozen)."""
+        return np.vstack([self.past, self.graph.trajectory()])
 
 
 class GraphCandidate:
@@ -167,6 +235,7 @@ class GraphCandidate:
 
     name = "graph"  # or another of the tracker's graphs
     trained = True  # learns its noise (files of earlier releases: they did)
+    segment = SEGMENT  # rows a graph holds (see FusionRun)
 
     def __init__(
         self,
@@ -178,9 +247,11 @@ class GraphCandidate:
         map_distance=0.2,
         name=None,
         trained=True,
+        segment=SEGMENT,
     ):
         self.use_map, self.use_loops = use_map, use_loops
         self.trained = trained
+        self.segment = segment
         self.map_distance = map_distance
         self.loop_settings = {**LOOP_DEFAULTS, **(loops or {})}
         self.robust = robust
@@ -224,7 +295,9 @@ class GraphCandidate:
             else None
         )
         points_of = ScanToMap(params, geometry_, n_beams, np.zeros((0, 2))).points
-        return FusionRun(self.noise, start, points_of, localizer, loops, self.robust)
+        return FusionRun(
+            self.noise, start, points_of, localizer, loops, self.robust, self.segment
+        )
 
     def run_rows(self, data, rows, start):
         """Run the graph over ``rows``: the run, and each row's online pose."""

@@ -34,6 +34,9 @@ class PoseGraph:
         Pose of node 0.
     start_sigmas : array-like of shape (3,), default=(1e-4, 1e-4, 1e-4)
         Its prior's sigmas (m, m, rad).
+    start_covariance : array-like of shape (3, 3) or None, default=None
+        Its prior's full covariance instead (x, y, yaw in its own frame):
+        where a graph goes on from another one's marginal of that pose.
     robust : float, default=1.0
         Scale of the Cauchy loss of the other factors, in sigmas, unless a
         factor is given its own.
@@ -49,7 +52,9 @@ class PoseGraph:
     [1.0, 0.0, 0.0]
     """
 
-    def __init__(self, start, start_sigmas=(1e-4, 1e-4, 1e-4), robust=1.0):
+    def __init__(
+        self, start, start_sigmas=(1e-4, 1e-4, 1e-4), robust=1.0, start_covariance=None
+    ):
         self.gtsam = gtsam = _gtsam()
         params = gtsam.ISAM2Params()
         # GTSAM's default: relinearize every 10th update. Every update costs
@@ -63,12 +68,12 @@ class PoseGraph:
         self.n = 0
         self._last = np.asarray(start, np.float64).reshape(3)
         self.add_node(start)
-        self._factors.add(
-            gtsam.PriorFactorPose2(
-                0, gtsam.Pose2(*self._last), self._noise(start_sigmas, robust=False)
-            )
-        )
-        self.loops = 0
+        if start_covariance is None:
+            noise = self._noise(start_sigmas, robust=False)
+        else:
+            cov = np.asarray(start_covariance, np.float64).reshape(3, 3)
+            noise = gtsam.noiseModel.Gaussian.Covariance(0.5 * (cov + cov.T))
+        self._factors.add(gtsam.PriorFactorPose2(0, gtsam.Pose2(*self._last), noise))
 
     def _noise(self, sigmas, robust=True):
         """A diagonal noise model; Cauchy with scale ``robust`` (True: the

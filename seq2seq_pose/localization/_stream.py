@@ -6,6 +6,7 @@ import numpy as np
 
 from .. import geometry
 from ..exceptions import ParameterError, RecordingError
+from ._front_end import _beams
 from ._graph import _gtsam
 from ._registration import ScanToLocalMap
 
@@ -59,8 +60,10 @@ class TrackerStream:
     True
     """
 
-    def __init__(self, tracker, start):
-        method = tracker.method_
+    def __init__(self, tracker, start, _fitted=None):
+        # _fitted: (candidate, matcher) other than the tracker's, e.g. for
+        # another laser (PoseTracker.predict_chunks).
+        method, matcher = _fitted or (tracker.method_, tracker.matcher_)
         if method.name == "network":
             raise ParameterError(
                 "PoseTracker.stream: the 'network' candidate reads windows of "
@@ -68,15 +71,11 @@ class TrackerStream:
             )
         self.method = method
         self.start = _finite_pose(start, "the start pose")
-        self.matcher = tracker.matcher_
+        self.matcher = matcher
         self.n_beams = None
         if self.matcher is not None:
-            beams = [
-                c
-                for c in tracker.feature_names_in_
-                if str(c).startswith(f"{self.matcher.scan_}.range_")
-            ]
-            self.n_beams = len(beams)
+            columns = self.matcher.feature_names_in_
+            self.n_beams = len(_beams(columns, self.matcher.scan_))
         self._map = None  # built on the first scan
         if hasattr(method, "run_rows"):
             _gtsam()  # imported now, not in the first scan's update

@@ -16,6 +16,7 @@ best source, it stays. ``docs/localization.md`` explains the choices.
 from __future__ import annotations
 
 import copy
+import itertools
 import time
 from numbers import Integral, Real
 
@@ -126,6 +127,13 @@ class PoseTracker(
     robust : float, default=3.0
         Scale (in sigmas) of the Cauchy loss of the graph's motion factors
         (odometry, matcher); its map and loop factors have scale 1.
+    graph_rows : int, default=6000
+        Rows one pose graph holds (10 minutes of a 10 Hz laser). On longer
+        runs its rows are then frozen at their smoothed poses and a new graph
+        goes on from its last pose: memory and the time per row stay bounded
+        (iSAM2's update time grows with the rows it holds), and a loop closed
+        on a frozen place still corrects the new poses, but no longer moves
+        the frozen ones (see :class:`~seq2seq_pose.localization.FusionRun`).
 
     Attributes
     ----------
@@ -189,6 +197,7 @@ class PoseTracker(
         "map_distance": [Interval(Real, 0, None, closed="neither")],
         "loops": [dict, None],
         "robust": [Interval(Real, 0, None, closed="neither")],
+        "graph_rows": [Interval(Integral, 2, None, closed="left")],
     }
 
     # PoseModel gives the start pose of the predicted span to predict().
@@ -211,6 +220,7 @@ class PoseTracker(
         map_distance=0.2,
         loops=None,
         robust=3.0,
+        graph_rows=6000,
     ):
         self.matchers = matchers
         self.matcher = matcher
@@ -226,6 +236,7 @@ class PoseTracker(
         self.map_distance = map_distance
         self.loops = loops
         self.robust = robust
+        self.graph_rows = graph_rows
 
     # Named matchers are parameters too (as a Pipeline's steps).
     def get_params(self, deep=True):
@@ -292,6 +303,7 @@ class PoseTracker(
                 trained=trained,
                 map_distance=self.map_distance,
                 name=name,
+                segment=self.graph_rows,
             )
         return _Method(
             name,
@@ -581,29 +593,75 @@ class PoseTracker(
         -------
         poses : ndarray of shape (n, 3)
         """
+        return self.predict_chunks([X], start=start, smooth=smooth)
+
+    def predict_chunks(self, frames, start=None, smooth=True) -> np.ndarray:
+        """:meth:`predict` of one run given as consecutive frames.
+
+        The rows go through one :meth:`stream`, so that only one frame's
+        beams are in memory at a time (a 2-hour recording's are ~300 MiB);
+        the poses are those of ``predict`` on the frames put together. The
+        ``"network"`` candidate reads windows of rows: its frames are put
+        together.
+
+        Parameters
+        ----------
+        frames : iterable of pandas.DataFrame
+            Synchronized frames of consecutive rows of one run, in time order.
+        start, smooth
+            As in :meth:`predict`.
+
+        Returns
+        -------
+        poses : ndarray of shape (n, 3)
+            Every row of every frame, in order.
+        """
         check_is_fitted(self)
-        self._check_X(X)
+        frames = iter(frames)
+        first = next(frames, None)
+        if first is None:
+            raise RecordingError("PoseTracker.predict_chunks: no frames to predict")
+        self._check_X(first)
         if start is None:
-            start = odometry_poses(X.iloc[:1], self.odometry)[0]
+            start = odometry_poses(first.iloc[:1], self.odometry)[0]
         start = np.asarray(start, np.float64).reshape(3)
         if not np.isfinite(start).all():
             raise RecordingError(
                 f"PoseTracker.predict: start pose {start} is not finite"
             )
-        matcher, method = self._for_laser(X)
-        data = self._data(X, matcher)
-        rows = np.arange(len(X))
-        if isinstance(method, GraphCandidate):
-            poses = method.poses(data, rows, start, smooth=smooth)
-            if not np.isfinite(poses).all():
-                warn(
-                    "PoseTracker: the pose graph gave non-finite poses (a "
-                    "degenerate graph); falling back to the odometry",
-                    DataWarning,
-                )
-                poses = geometry.integrate(start, data["odom"])
+        matcher, method = self._for_laser(first)
+        if method.name == "network":
+            rest = list(frames)
+            X = pd.concat([first, *rest], ignore_index=True) if rest else first
+            X.attrs = first.attrs
+            return method.poses(self._data(X, matcher), np.arange(len(X)), start)
+        from ._stream import TrackerStream
+
+        stream = TrackerStream(self, start, _fitted=(method, matcher))
+        online, odometry = [], []
+        for X in itertools.chain([first], frames):
+            self._check_X(X)
+            odom = odometry_poses(X, self.odometry)
+            odometry.append(odom)
+            if matcher is None:
+                ranges = [None] * len(X)
+            else:
+                ranges = X[_beams(X.columns, matcher.scan_)].to_numpy(np.float64)
+            online.extend(stream.update(r, o) for r, o in zip(ranges, odom))
+        poses = np.array(online).reshape(-1, 3)
+        run = stream._run
+        if run is None:
             return poses
-        return method.poses(data, rows, start)
+        if smooth:
+            poses = run.trajectory()
+        if not np.isfinite(poses).all():
+            warn(
+                "PoseTracker: the pose graph gave non-finite poses (a "
+                "degenerate graph); falling back to the odometry",
+                DataWarning,
+            )
+            poses = geometry.integrate(start, geometry.increments(np.vstack(odometry)))
+        return poses
 
     def _for_laser(self, X):
         """The matcher and candidate for ``X``'s laser: as fitted, or, where the
