@@ -1,6 +1,7 @@
 """The fused localization: noise models, the pose graph, loop closures, the
 "graph" candidate of PoseTracker, the untrained route and other lasers."""
 
+import copy
 import warnings
 
 import numpy as np
@@ -380,3 +381,82 @@ def test_a_graph_model_file_predicts_what_the_model_did(graph_tracker, frame, tm
         loaded.predict(frame.iloc[:100], start=y0),
         tracker.predict(frame.iloc[:100], start=y0),
     )
+
+
+# --- long runs: bounded graphs, chunks, GTSAM failures ------------------------
+
+
+@pytest.fixture(scope="module")
+def graph_only(graph_tracker, frame):
+    tracker = clone(graph_tracker).set_params(candidates=["graph"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        return tracker.fit(frame, frame[TRUTH].to_numpy())
+
+
+def _ate(poses, truth):
+    return float(np.sqrt(np.mean(np.sum((poses[:, :2] - truth[:, :2]) ** 2, 1))))
+
+
+def test_a_run_longer_than_a_graph_freezes_its_rows_and_still_closes_loops(
+    graph_only, frame
+):
+    y = frame[TRUTH].to_numpy()
+    whole = graph_only.predict(frame, start=y[0])
+    short = clone(graph_only).set_params(graph_rows=40)
+    short.__dict__.update(  # the same fitted model, with short graphs
+        {k: v for k, v in graph_only.__dict__.items() if k.endswith("_")}
+    )
+    short.method_ = copy.copy(graph_only.method_)
+    short.method_.segment = 40
+    poses = short.predict(frame, start=y[0])
+    assert poses.shape == (len(frame), 3) and np.isfinite(poses).all()
+    stream = short.stream(start=y[0])
+    ranges = frame.filter(like="scan.range_").to_numpy()
+    online = [stream.update(r, o) for r, o in zip(ranges, odometry_poses(frame))]
+    run = stream._run
+    assert len(run.past) > len(frame) - 40 and run.graph.n <= 40
+    # Loops at least 20 keyframes back: on rows frozen by then.
+    assert len(run.loop_hits) > 5
+    np.testing.assert_allclose(
+        online, short.predict(frame, start=y[0], smooth=False), atol=1e-9
+    )
+    np.testing.assert_allclose(run.trajectory(), poses, atol=1e-9)
+    assert _ate(poses, y) < _ate(whole, y) + 0.01
+
+
+def test_a_gtsam_failure_goes_on_from_the_row_with_a_warning(
+    graph_only, frame, monkeypatch
+):
+    from seq2seq_pose.localization import _graph
+
+    update = _graph.PoseGraph.update
+    calls = {"n": 0}
+
+    def failing(self, iterations=1):
+        calls["n"] += 1
+        if calls["n"] == 60:
+            raise RuntimeError("\nIndeterminate linear system detected")
+        return update(self, iterations)
+
+    monkeypatch.setattr(_graph.PoseGraph, "update", failing)
+    y = frame[TRUTH].to_numpy()
+    with pytest.warns(DataWarning, match="GTSAM could not solve .* row 5"):
+        poses = graph_only.predict(frame, start=y[0])
+    assert poses.shape == (len(frame), 3) and np.isfinite(poses).all()
+    assert _ate(poses, y) < 0.2
+
+
+def test_the_best_model_predicts_in_chunks_what_it_predicts_at_once(run):
+    train, test = split_recording(run, 0.5, reference="scan")
+    model = make_model(train, preset="best")
+    model.set_params(pose__candidates=["graph"], pose__horizons=(1.0,))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        model.fit(train)
+    blind = {k: (v.iloc[:1] if k == "ground_truth" else v) for k, v in test.items()}
+    for smooth in (True, False):
+        at_once = model.predict(blind, chunk_size=None, smooth=smooth)
+        chunked = model.predict(blind, chunk_size=97, smooth=smooth)
+        assert len(chunked) > 500
+        pd.testing.assert_frame_equal(chunked, at_once, atol=1e-9)

@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import geometry
+from .._warnings import warn
+from ..exceptions import DataWarning
 from ._graph import PoseGraph
 from ._loops import LOOP_DEFAULTS, LoopCloser
 from ._noise import DEFAULT_NOISE, fit_noise_models, step_sigmas
@@ -38,6 +40,10 @@ _REFRESH = 50
 # Rows one graph holds: 10 minutes of a 10 Hz laser. Then its rows are frozen
 # (see FusionRun); the shipped recordings' test spans are shorter.
 SEGMENT = 6000
+
+# Sigmas (m, m, rad) of the last pose where a graph goes on after GTSAM
+# failed: held loosely, so that the next registrations to a map move it.
+_RESTART_SIGMAS = (0.1, 0.1, 0.05)
 
 
 def _rows_of(array, rows):
@@ -54,9 +60,9 @@ class FusionRun:
 
     The graph holds at most ``segment`` rows. Then its rows are frozen at
     their smoothed estimates and a new graph goes on from the last one, with
-    that pose's marginal covariance as its prior: GTSAM's iSAM2 (4.3) walks
-    its whole Bayes tree in every update, so an update costs time in
-    proportion to the rows held, and each row holds ~10 KiB. A frozen row is
+    that pose's marginal covariance as its prior: an iSAM2 update (GTSAM
+    4.3) takes time in proportion to the rows the graph holds (it walks the
+    whole Bayes tree), and every row holds memory. A frozen row is
     no longer smoothed, but it stays a place to close loops on: a loop to a
     frozen keyframe, and a matcher factor from a frozen keyframe, become
     unary factors on the new row, as a map registration is.
@@ -80,6 +86,11 @@ class FusionRun:
         is a gross error, a motion a few sigmas off is not.
     segment : int, default=SEGMENT
         Rows a graph holds before its rows are frozen (at least 2).
+
+    Where GTSAM cannot solve the graph (an indeterminate system: a long run
+    with nothing but odometry leaves the pose's uncertainty too large beside
+    the start's), the rows so far are frozen at their online poses and a new
+    graph goes on from the guess of the row, with a :class:`DataWarning`.
     """
 
     def __init__(
@@ -99,6 +110,7 @@ class FusionRun:
         self.graph = PoseGraph(start, robust=1.0)
         self.past = np.zeros((0, 3))  # the frozen rows' poses
         self.pose = self.graph.update()
+        self.online = [self.pose]  # the graph's rows, each as it was online
         self.keys = np.zeros((0, 3))  # cached estimates of the keyframes
         self.fresh = 0
         self.map_hits: list[tuple[int, np.ndarray]] = []
@@ -129,9 +141,12 @@ class FusionRun:
         graph's uncertainty of it and the loop's own noise. The newest node
         is not optimized yet: the uncertainty of the one before."""
         s = self.noise["loop"]
+        own = np.diag([s[0] ** 2, s[0] ** 2, s[1] ** 2])
         k = min(node - len(self.past), self.graph.n - 2)
-        cov = self.graph.covariance(max(k, 0))
-        return cov + np.diag([s[0] ** 2, s[0] ** 2, s[1] ** 2])
+        try:
+            return self.graph.covariance(max(k, 0)) + own
+        except RuntimeError:  # GTSAM: no marginal; the strictest gate
+            return own
 
     def _tie(self, i, k, motion, sigmas, **kw) -> None:
         """Row ``k`` (in the graph) seen from row ``i`` is ``motion``: a
@@ -146,11 +161,32 @@ class FusionRun:
     def _freeze(self) -> None:
         """Freeze the graph's rows but the last; go on from it."""
         graph = self.graph
-        poses = graph.trajectory()
-        cov = graph.covariance(graph.n - 1)
-        self.past = np.vstack([self.past, poses[:-1]])
-        self.graph = PoseGraph(poses[-1], robust=1.0, start_covariance=cov)
-        self.pose = self.graph.update()
+        try:
+            poses = graph.trajectory()
+            cov = graph.covariance(graph.n - 1)
+        except RuntimeError as exc:  # GTSAM
+            self._restart(self.online[-1], exc, keep=len(self.online) - 1)
+            return
+        self._go_on(poses[:-1], PoseGraph(poses[-1], start_covariance=cov))
+
+    def _go_on(self, frozen, graph) -> None:
+        self.past = np.vstack([self.past, frozen])
+        self.graph = graph
+        self.pose = graph.update()
+        self.online = [self.pose]
+
+    def _restart(self, pose, exc, keep) -> None:
+        """GTSAM failed: freeze the first ``keep`` rows of the graph at their
+        online poses, go on from ``pose``, held loosely."""
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else "failed"
+        warn(
+            f"PoseTracker: GTSAM could not solve the pose graph at row "
+            f"{len(self.past) + keep} ({reason}); the rows before keep their "
+            "online poses and a new graph goes on from there",
+            DataWarning,
+        )
+        graph = PoseGraph(pose, start_sigmas=_RESTART_SIGMAS)
+        self._go_on(np.array(self.online[:keep]).reshape(-1, 3), graph)
 
     def first_scan(self, ranges) -> None:
         """The scan of the first row: a keyframe that later ones may close on."""
@@ -206,7 +242,12 @@ class FusionRun:
                 self._tie(i, j, z, (s[0], s[0], s[1]))
                 self.loop_hits.append((i, j, z))
                 loops.append((i, j, z))
-        self.pose = graph.update(iterations=3 if loops else 1)
+        try:
+            self.pose = graph.update(iterations=3 if loops else 1)
+        except RuntimeError as exc:  # GTSAM: an indeterminate system
+            self._restart(guess, exc, keep=graph.n - 1)
+            return self.pose
+        self.online.append(self.pose)
         if self.loops is not None and self.loops.nodes and self.loops.nodes[-1] == k:
             if loops:  # a loop moves the old keyframes: read them again
                 self.keys = self._poses(self.loops.nodes)
