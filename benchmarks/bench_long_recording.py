@@ -14,9 +14,10 @@ over the odometry, scan matching, the training map and loop closures), fitted
 on a simulated ``--fit-seconds`` run (default 300 s) with its ground truth, in
 a process of its own, and saved; each length is then predicted by a fresh
 process that loads it, from the recording's first true pose. Its recordings
-keep the 10 Hz rear laser ``scan2`` only (2 h: 72 000 scans), and its
-``predict`` runs in one pass (``chunk_size`` does not apply). Issue 21's
-target: a 2-hour recording in <= 1 GB peak memory. ``--tracemalloc N`` also
+keep the 10 Hz rear laser ``scan2`` only (2 h: 72 000 scans); its chunks go
+through one stream of the pose graph (the poses of one pass), and its graph
+holds at most ``graph_rows`` rows at a time. Issue 21's target: a 2-hour
+recording in <= 1 GB peak memory. ``--tracemalloc N`` also
 prints the peak of the Python allocations during ``predict`` and the N
 largest still held at its end (GTSAM's C++ memory is not traced: it is in
 the RSS peak, not in the traced one).
@@ -161,7 +162,7 @@ def measure(
     seconds = time.perf_counter() - start
     out = {
         "minutes": minutes,
-        "chunk_size": chunk_size if model_path is None else "-",
+        "chunk_size": chunk_size,
         "rows": len(poses),
         "input_mb": base / 2**20,
         "peak_above_input_mb": (peak.peak - base) / 2**20,
@@ -230,12 +231,12 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory() as folder:
         path, chunks = "-", args.chunk_sizes
         if args.model == "best":
-            path, chunks = str(Path(folder) / "best.s2sp"), ["none"]
+            path = str(Path(folder) / "best.s2sp")
             fit = child("--fit-child", path, "--fit-seconds", str(args.fit_seconds))
             print(
                 f"make_model(preset='best') fitted on a simulated "
                 f"{args.fit_seconds:g} s run in {fit['fit_s']:.1f} s (its own "
-                f"process), kept {fit['selected']}; predict in one pass"
+                f"process), kept {fit['selected']}"
             )
         print(
             f"{'minutes':>7} {'chunk':>6} {'rows':>7} {'RSS input (MiB)':>16} "
