@@ -7,6 +7,8 @@
 - loop closure (:class:`LoopCloser`): places seen again inside a run;
 - the pose graph (:class:`PoseGraph`, GTSAM's iSAM2) and its noise models
   (:func:`fit_motion_noise`, :func:`step_sigmas`);
+- registration trust learned on the training span
+  (:class:`RegistrationTrust`, :func:`trust_labels`);
 - the tracker (:class:`PoseTracker`), which fuses them (the ``"graph"``
   candidate) or keeps a simpler candidate where time-series
   cross-validation says so, and its online stream (:class:`TrackerStream`).
@@ -28,6 +30,7 @@ from ._registration import ScanToLocalMap, ScanToMap, map_points
 from ._scores import anchor_spacing
 from ._stream import TrackerStream
 from ._tracker import CANDIDATES, PoseTracker, odometry_between, relation_score
+from ._trust import TRUST_FEATURES, RegistrationTrust, trust_labels
 
 __all__ = [
     "CANDIDATES",
@@ -40,9 +43,11 @@ __all__ = [
     "LoopCloser",
     "PoseGraph",
     "PoseTracker",
+    "RegistrationTrust",
     "ScanMatcher",
     "ScanToLocalMap",
     "ScanToMap",
+    "TRUST_FEATURES",
     "TrackerStream",
     "anchor_spacing",
     "fit_anchor_noise",
@@ -54,4 +59,5 @@ __all__ = [
     "odometry_poses",
     "relation_score",
     "step_sigmas",
+    "trust_labels",
 ]

@@ -50,6 +50,7 @@ from ..recording import (
     topic_columns,
 )
 from ._registration import ScanToLocalMap, _backend
+from ._trust import TRUST_FEATURES
 
 __all__ = ["INCREMENT_FIELDS", "MATCH_TOPIC", "ScanMatcher", "odometry_poses"]
 
@@ -326,7 +327,11 @@ class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstima
             ``(n,)`` bool, and each trusted row's ``anchor`` (the row of its
             keyframe, -1 where untrusted) and ``anchor_motion`` ``(n, 3)``
             (from that keyframe, see
-            :class:`~seq2seq_pose.localization.ScanToLocalMap`).
+            :class:`~seq2seq_pose.localization.ScanToLocalMap`); for a learned
+            trust, each row's registration whether trusted or not:
+            ``trust_features`` ``(n, len(TRUST_FEATURES))`` (NaN where none),
+            ``candidate_match``, ``candidate_anchor`` and
+            ``candidate_motion`` (as ``match``, ``anchor``, ``anchor_motion``).
         """
         check_is_fitted(self)
         ranges_cols = _beams(X.columns, self.scan_)
@@ -346,6 +351,10 @@ class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstima
             "ok": np.zeros(n, dtype=bool),
             "anchor": np.full(n, -1),
             "anchor_motion": np.zeros((n, 3)),
+            "trust_features": np.full((n, len(TRUST_FEATURES)), np.nan),
+            "candidate_match": np.zeros((n, 3)),
+            "candidate_anchor": np.full(n, -1),
+            "candidate_motion": np.zeros((n, 3)),
         }
         for k in range(n):
             out["match"][k], out["inliers"][k], out["ok"][k] = registration.step(
@@ -353,6 +362,11 @@ class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstima
             )
             if registration.anchor is not None:
                 out["anchor"][k], out["anchor_motion"][k] = registration.anchor
+            if registration.candidate is not None:
+                out["trust_features"][k] = registration.features()
+                u, row, motion = registration.candidate
+                out["candidate_match"][k] = u
+                out["candidate_anchor"][k], out["candidate_motion"][k] = row, motion
         return odom, out
 
     def transform(self, X):

@@ -28,6 +28,7 @@ from ._graph import PoseGraph
 from ._loops import LOOP_DEFAULTS, LoopCloser
 from ._noise import DEFAULT_NOISE, fit_noise_models, step_sigmas
 from ._registration import ScanToMap, map_points
+from ._trust import apply_front_trust
 
 __all__ = ["FusionRun", "GraphCandidate"]
 
@@ -68,6 +69,7 @@ class FusionRun:
         self.fresh = 0
         self.map_hits: list[tuple[int, np.ndarray]] = []
         self.loop_hits: list[tuple[int, int, np.ndarray]] = []
+        self.map_tries: list[tuple[int, np.ndarray, np.ndarray]] = []  # trust
 
     def _estimates(self, nodes):
         if len(self.keys) != len(nodes) or self.fresh >= _REFRESH:
@@ -109,10 +111,13 @@ class FusionRun:
         step = u_odom if u_match is None else np.asarray(u_match, np.float64)
         guess = geometry.compose(self.pose, step)
         points = None if ranges is None else self.points_of(ranges)
-        z, registered = None, False
+        z, registered, tried = None, False, None
         if self.localizer is not None and points is not None:
             z, _, registered = self.localizer.register(points, guess)
+            tried = self.localizer.last
         k = graph.add_node(guess)
+        if tried is not None:  # every registration, trusted or not
+            self.map_tries.append((k, *tried))
         kw = {"robust": self.robust}
         graph.between(k - 1, k, u_odom, step_sigmas(noise["odometry"], u_odom)[0], **kw)
         if anchor is not None and 0 <= anchor[0] < k:
@@ -176,10 +181,16 @@ class GraphCandidate:
             self.noise[key] = np.asarray(value, np.float64)
         self.points = None
         self.name = name or ("graph" if use_map else "graph without map")
+        # Learned registration trust (RegistrationTrust, None: the fixed
+        # tests) of the front end and of the map; ``record``: keep every map
+        # registration's features (``FusionRun.map_tries``).
+        self.front_trust = self.map_trust = None
+        self.record = False
 
     def fit(self, data, truth, rows, stamps=None):
         if truth is None:
             return self
+        data = apply_front_trust(self.front_trust, data)
         # Keyframe rows relative to the fitting rows (all before ``rows[-1]``).
         anchors = data["anchor"][rows] - rows[0]
         anchors[(data["anchor"][rows] < rows[0]) | (data["anchor"][rows] < 0)] = -1
@@ -204,6 +215,8 @@ class GraphCandidate:
                 geometry_,
                 n_beams,
                 self.points,
+                trust=self.map_trust,
+                record=self.record,
             )
         loops = (
             LoopCloser(params, geometry_, n_beams, self.loop_settings)
@@ -215,6 +228,7 @@ class GraphCandidate:
 
     def run_rows(self, data, rows, start):
         """Run the graph over ``rows``: the run, and each row's online pose."""
+        data = apply_front_trust(self.front_trust, data)
         ranges = data["ranges"][rows]
         odom, match, ok = data["odom"][rows], data["match"][rows], data["ok"][rows]
         anchors, motions = data["anchor"][rows] - rows[0], data["anchor_motion"][rows]
@@ -240,4 +254,8 @@ class GraphCandidate:
         }
         if self.points is not None:
             out["map_points"] = len(self.points)
+        out["trust"] = {
+            "front end": "fixed" if self.front_trust is None else "learned",
+            "map": "fixed" if self.map_trust is None else "learned",
+        }
         return out

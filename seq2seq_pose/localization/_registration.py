@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import geometry
 from ..exceptions import ConfigError
+from ._trust import TRUST_FEATURES, registration_features
 
 __all__ = ["MIN_POINTS", "ScanToLocalMap", "ScanToMap", "map_points"]
 
@@ -76,6 +77,12 @@ class ScanToLocalMap:
         self.row = -1  # rows registered so far, minus one
         self.key_row = None  # row of the newest keyframe
         self.anchor = None
+        # The row's registration whether trusted or not, for a learned trust
+        # (``features()``; ``candidate``: its base increment, keyframe row and
+        # base motion from that keyframe, as ``anchor`` where trusted).
+        self.candidate = None
+        self._last = None
+        self._chosen = None
 
     def _points(self, ranges: np.ndarray) -> np.ndarray:
         # Readings at range_max and beyond are "no return" (Freiburg: 81.9 m).
@@ -108,7 +115,22 @@ class ScanToLocalMap:
         if self.anchor is not None:
             row, motion = self.anchor
             self.anchor = (row, geometry.compose(geometry.compose(mount, motion), back))
+        if self.candidate is not None:
+            u, row, motion = self.candidate
+            self.candidate = (
+                geometry.compose(geometry.compose(mount, u), back),
+                row,
+                geometry.compose(geometry.compose(mount, motion), back),
+            )
         return base, inliers, ok
+
+    def features(self):
+        """The trust features (:data:`TRUST_FEATURES`) of the last
+        registration (of the last ``step``'s row: its trusted one, else the
+        one from its odometry guess); NaN where there was none."""
+        if self._chosen is None:
+            return np.full(len(TRUST_FEATURES), np.nan)
+        return registration_features(*self._chosen)
 
     def _align(self, target, tree, points, guess):
         """Register ``points`` to a preprocessed map from ``guess``.
@@ -144,6 +166,8 @@ class ScanToLocalMap:
                 start = align(_lift(guess), p["coarse_distance"]).T_target_source
                 result = align(start, fine)
         matched = geometry.from_matrix(result.T_target_source)
+        # What the trust features need, computed only when asked for.
+        self._last = (result, source.size(), tree, points, matched, guess, fine)
         correction = geometry.relative(guess, matched)
         inliers = result.num_inliers / max(source.size(), 1)
         residual = np.sqrt(result.error / max(result.num_inliers, 1))
@@ -163,7 +187,7 @@ class ScanToLocalMap:
     def _step(self, ranges: np.ndarray, odometry_increment: np.ndarray):
         p = self.p
         self.row += 1
-        self.anchor = None
+        self.anchor = self.candidate = self._chosen = None
         points = self._points(np.asarray(ranges, np.float64))
         if self.pose is None:  # first row: the map starts here
             self.pose = np.zeros(3)
@@ -172,8 +196,10 @@ class ScanToLocalMap:
             return np.zeros(3), 1.0, True
         guess = geometry.compose(self.pose, odometry_increment)
         estimate, inliers, ok = guess, 0.0, False
+        chosen = None
         if len(points) >= MIN_POINTS and self.map is not None:
             matched, inliers, ok = self._align(*self.map, points, guess)
+            chosen, self._chosen = matched, self._last
             if ok:
                 estimate = matched
             elif p["retry"]:
@@ -186,7 +212,14 @@ class ScanToLocalMap:
                     matched, share, trusted = self._align(*self.map, points, again)
                     if trusted:
                         estimate, inliers, ok = matched, share, True
+                        chosen, self._chosen = matched, self._last
                         break
+        if chosen is not None and self.key_row is not None:
+            self.candidate = (
+                geometry.relative(self.pose, chosen),
+                self.key_row,
+                geometry.relative(self.key_pose, chosen),
+            )
         increment = geometry.relative(self.pose, estimate)
         self.last = increment
         self.pose = estimate
@@ -283,8 +316,21 @@ class ScanToMap:
         for a loop closure, whose guess has the drift of a whole loop.
     """
 
-    def __init__(self, params: dict, geometry_: dict, n_beams: int, points, wide=False):
+    def __init__(
+        self,
+        params: dict,
+        geometry_: dict,
+        n_beams: int,
+        points,
+        wide=False,
+        trust=None,
+        record=False,
+    ):
         params = dict(params) if wide else {**params, "coarse_distance": 0.0}
+        # A learned trust (RegistrationTrust) replaces the fixed tests; with
+        # it or ``record``, ``last`` is the last registration's base pose and
+        # trust features, trusted or not (None: no registration).
+        self.trust, self.record, self.last = trust, record, None
         self.registration = ScanToLocalMap(params, geometry_, n_beams)
         points = np.asarray(points, np.float64).reshape(-1, 2)
         self.mount = params["mount"]
@@ -305,13 +351,20 @@ class ScanToMap:
         Returns the pose, its inlier share and whether it is trusted; the
         guess itself, 0 and False where the map or the scan is too small.
         """
+        self.last = None
         if self.map is None or len(points) < MIN_POINTS:
             return pose, 0.0, False
         guess = geometry.compose(pose, self.mount)
         matched, inliers, ok = self.registration._align(*self.map, points, guess)
+        base = geometry.compose(matched, geometry.inverse(self.mount))
+        if self.trust is not None or self.record:
+            features = registration_features(*self.registration._last)
+            self.last = (base, features)
+            if self.trust is not None:
+                ok = self.trust.trusted_one(features)
         if not ok:
             return pose, inliers, False
-        return geometry.compose(matched, geometry.inverse(self.mount)), inliers, True
+        return base, inliers, True
 
     def correct(self, ranges, pose):
         """Registered base pose of one scan from the guess ``pose``, and trust."""

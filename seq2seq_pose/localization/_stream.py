@@ -7,6 +7,7 @@ import numpy as np
 from .. import geometry
 from ..exceptions import ParameterError, RecordingError
 from ._registration import ScanToLocalMap
+from ._trust import trusted_step
 
 __all__ = ["TrackerStream"]
 
@@ -138,6 +139,10 @@ class TrackerStream:
                 )
             u_match, _, ok = self._matcher.step(ranges, u_odom)
             anchor = self._matcher.anchor
+            trust = getattr(self.method, "front_trust", None)  # learned trust
+            ok, u_match, anchor = trusted_step(
+                trust, self._matcher, u_match, ok, anchor
+            )
         self.odometry = odom
         first = self.rows == 0
         self.rows += 1

@@ -36,6 +36,7 @@ from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
 from ._noise import fit_noise_models, fit_pose_noise
 from ._scores import anchor_spacing, relation_score
+from ._trust import fit_trust, front_labels, map_labels
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
@@ -133,10 +134,16 @@ class PoseTracker(
     fit_summary_ : dict
         ``selected``, ``fused`` (the sources of the kept candidate), whether
         it was ``trained``, the ``loops`` and map registrations found in the
-        validation folds, and per horizon the kept candidate's and the
-        odometry's validation errors.
+        validation folds, per horizon the kept candidate's and the
+        odometry's validation errors, and for a pose graph ``trust``: which
+        registration trust was kept for the front end's and the map's
+        registrations (``"learned"``: a
+        :class:`~seq2seq_pose.localization.RegistrationTrust` trained on the
+        training span, where the folds score better with it; else
+        ``"fixed"``: the matcher's tests), with each variant's score.
     correction_ : dict or None
-        What the kept candidate fitted (noise models, map size, gains).
+        What the kept candidate fitted (noise models, map size, gains, which
+        registration trust).
     map_points_ : ndarray of shape (m, 2) or None
         The map of the training span, when the kept candidate uses one.
     matcher_ : ScanMatcher or None
@@ -304,10 +311,12 @@ class PoseTracker(
             return X[STAMP].to_numpy(np.float64)
         return np.arange(len(X), dtype=np.float64)
 
-    def _keep(self, X, label, name, data, truth, stamps=None, learned=None):
+    def _keep(self, X, label, name, data, truth, stamps=None, learned=None, trust=None):
         """Refit the candidate kept on all rows; set the fitted attributes."""
         self.selected_ = label
         self.method_ = self._method(name, learned)
+        if trust is not None:  # a pose graph's learned registration trust
+            self.method_.front_trust, self.method_.map_trust = trust
         self.method_.fit(data, truth, np.arange(len(X)), stamps)
         self.correction_ = self.method_.summary()
         self.matcher_ = data.get("matcher") if name in NEEDS_MATCHING else None
@@ -342,6 +351,7 @@ class PoseTracker(
         self._check_X(X)
         names = self._candidates()
         self.fit_seconds_, self.cv_results_ = {}, {}
+        self._trust_kept = None
         if y is None:
             return self._fit_untrained(X, names)
         truth = np.asarray(y, np.float64)
@@ -365,7 +375,8 @@ class PoseTracker(
         self.fit_seconds_["matching"] = time.perf_counter() - start
         start = time.perf_counter()
         stamps = self._stamps(X)
-        options, residuals = {}, [{"map": [], "loop": []} for _ in pairs]
+        options = {}
+        residuals = [{"map": [], "loop": [], "tries": []} for _ in pairs]
         for name in dict.fromkeys(["odometry", *names]):  # the reference first
             uses = range(len(pairs)) if name in NEEDS_MATCHING else [0]
             for j in uses:
@@ -389,9 +400,91 @@ class PoseTracker(
         label = self._select(options)
         name, j = options[label]
         learned = _learned_noise(residuals[j])
-        self._keep(X, label, name, data[j], truth, stamps, learned)
+        trust = self._choose_trust(
+            label, name, data[j], truth, stamps, blocks, residuals[j]["tries"]
+        )
+        self._keep(X, label, name, data[j], truth, stamps, learned, trust)
         self.fit_seconds_["selection"] = time.perf_counter() - start
         return self._summarize(X, trained=True, residuals=residuals[j])
+
+    def _choose_trust(self, label, name, data, truth, stamps, blocks, tries):
+        """Learned registration trust for the kept graph, where it validates.
+
+        Per fold, a :class:`RegistrationTrust` of the front end is trained on
+        the fitting blocks' registrations and one of the map on the map
+        registrations of the earlier folds' validation blocks (out of fold:
+        the map of a fitting block holds its own scans); the graph is scored
+        on the validation block with each. A variant is kept only where its
+        mean score beats the fixed tests' and it does no harm at any
+        horizon. Returns ``(front, map)`` classifiers (None: fixed) or None.
+        """
+        self._trust_kept = None
+        if name not in _GRAPHS or "trust_features" not in data:
+            return None
+        folds = range(1, len(blocks))
+        front = [
+            fit_trust(*front_labels(data, truth, np.concatenate(blocks[:i])), 0)
+            for i in folds
+        ]
+        uses_map = _GRAPHS[name][0]
+        maps = [
+            fit_trust(*map_labels(tries, truth, blocks[i][0]), 0) if uses_map else None
+            for i in folds
+        ]
+
+        def key_of(variant):
+            return f"{label} + learned trust ({variant})"
+
+        variants = {"front end": (True, False), "map": (False, True)}
+        variants["front end + map"] = (True, True)
+        scores = {"fixed": self.cv_results_[label]["score"]}
+        best, best_score = "fixed", scores["fixed"]
+        for variant, (use_front, use_map) in variants.items():
+            if (use_front and all(f is None for f in front)) or (
+                use_map and all(m is None for m in maps)
+            ):
+                continue
+            results = []
+            for i, f, m in zip(folds, front, maps):
+                train, val = np.concatenate(blocks[:i]), blocks[i]
+                method = self._method(name)
+                method.front_trust = f if use_front else None
+                method.map_trust = m if use_map else None
+                method.fit(data, truth, train, stamps)
+                run, _ = method.run_rows(data, val, truth[val[0]])
+                results.append(
+                    relation_score(
+                        stamps[val],
+                        truth[val],
+                        run.trajectory(),
+                        self.horizons,
+                        self.rotation_weight,
+                    )
+                )
+            key = key_of(variant)
+            self.cv_results_[key] = _fold_summary(results)
+            self.cv_results_[key]["harmless"] = self._harmless(self.cv_results_[key])
+            scores[variant] = self.cv_results_[key]["score"]
+            # Where the fixed tests themselves do harm, the score decides.
+            harmless = self.cv_results_[key]["harmless"] or not self._harmless(
+                self.cv_results_[label]
+            )
+            if harmless and scores[variant] < best_score:
+                best, best_score = variant, scores[variant]
+        use_front, use_map = variants.get(best, (False, False))
+        every = np.arange(len(truth))
+        kept = (
+            fit_trust(*front_labels(data, truth, every), 0) if use_front else None,
+            fit_trust(*map_labels(tries, truth, len(truth)), 0) if use_map else None,
+        )
+        self._trust_kept = {
+            "front end": "fixed" if kept[0] is None else "learned",
+            "map": "fixed" if kept[1] is None else "learned",
+            "kept": best,
+            "scores": scores,
+            "cv_label": None if best == "fixed" else key_of(best),
+        }
+        return kept
 
     def _blocks(self, n, names):
         """The time-series blocks, or None when too few rows to validate on."""
@@ -427,8 +520,10 @@ class PoseTracker(
         method = self._method(name)
         method.fit(data, truth, train, stamps)
         if isinstance(method, GraphCandidate):
+            method.record = method.use_map  # map registrations, for the trust
             run, _ = method.run_rows(data, val, truth[val[0]])
             poses = run.trajectory()
+            residuals["tries"].extend((val[k], z, f) for k, z, f in run.map_tries)
             for k, z in run.map_hits:
                 residuals["map"].append((z, truth[val[k]]))
             for a, k, z in run.loop_hits:
@@ -449,8 +544,9 @@ class PoseTracker(
         )
         return models["targets"]
 
-    def _select(self, options) -> str:
-        """The best-scoring candidate no worse than the odometry at any horizon."""
+    def _harmless(self, r) -> bool:
+        """Whether validation results ``r`` are no worse than the odometry's
+        at every judged horizon (see ``harm_tolerance``)."""
         reference = self.cv_results_["odometry"]
         tol = self.harm_tolerance
         floor_m = max(_HARM_FLOOR[0], 2 * self.target_noise_[0])
@@ -459,14 +555,18 @@ class PoseTracker(
         # odometry itself: they cannot show harm (the longest always counts).
         judged = [h for h in reference["trans_m"] if h > self.target_spacing_]
         judged = judged or [max(reference["trans_m"])]
+        return all(
+            r["trans_m"].get(h, np.inf) <= (1 + tol) * reference["trans_m"][h] + floor_m
+            and r["rot_deg"].get(h, np.inf)
+            <= (1 + tol) * reference["rot_deg"][h] + floor_deg
+            for h in judged
+        )
+
+    def _select(self, options) -> str:
+        """The best-scoring candidate no worse than the odometry at any horizon."""
         for label in self.cv_results_:
-            r = self.cv_results_[label]
-            r["harmless"] = all(
-                r["trans_m"].get(h, np.inf)
-                <= (1 + tol) * reference["trans_m"][h] + floor_m
-                and r["rot_deg"].get(h, np.inf)
-                <= (1 + tol) * reference["rot_deg"][h] + floor_deg
-                for h in judged
+            self.cv_results_[label]["harmless"] = self._harmless(
+                self.cv_results_[label]
             )
         harmless = [c for c in options if self.cv_results_[c]["harmless"]]
         if not harmless:  # the odometry is no candidate
@@ -512,13 +612,17 @@ class PoseTracker(
             "gaussian graph": ["odometry", "scan matching", "map", "loop closures"],
         }.get(name, [name])
         summary = {"selected": self.selected_, "fused": sources, "trained": trained}
+        if getattr(self, "_trust_kept", None) is not None:
+            summary["trust"] = dict(self._trust_kept)
         if residuals is not None:
             summary["validation_loops"] = len(residuals["loop"])
             summary["validation_map_registrations"] = len(residuals["map"])
             summary["target_noise"] = [float(v) for v in self.target_noise_]
             summary["target_spacing_s"] = float(self.target_spacing_)
         if self.cv_results_:
-            kept, odo = self.cv_results_[self.selected_], self.cv_results_["odometry"]
+            trusted = summary.get("trust", {}).get("cv_label")
+            kept = self.cv_results_[trusted or self.selected_]
+            odo = self.cv_results_["odometry"]
             summary["by_horizon"] = {
                 h: {
                     "trans_m": kept["trans_m"][h],
