@@ -36,7 +36,7 @@ from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
 from ._noise import fit_noise_models, fit_pose_noise
 from ._scores import anchor_spacing, relation_score
-from ._trust import fit_trust, front_labels, map_labels
+from ._trust import fit_trust, front_labels, map_labels, trust_tolerance
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
@@ -421,67 +421,96 @@ class PoseTracker(
         self._trust_kept = None
         if name not in _GRAPHS or "trust_features" not in data:
             return None
+        tolerance = trust_tolerance(self.target_noise_)
         folds = range(1, len(blocks))
         front = [
-            fit_trust(*front_labels(data, truth, np.concatenate(blocks[:i])), 0)
+            fit_trust(
+                *front_labels(data, truth, np.concatenate(blocks[:i]), tolerance), 0
+            )
             for i in folds
         ]
         uses_map = _GRAPHS[name][0]
         maps = [
-            fit_trust(*map_labels(tries, truth, blocks[i][0]), 0) if uses_map else None
+            fit_trust(*map_labels(tries, truth, blocks[i][0], tolerance), 0)
+            if uses_map
+            else None
             for i in folds
         ]
+        fixed = self.cv_results_[label]
 
         def key_of(variant):
             return f"{label} + learned trust ({variant})"
 
-        variants = {"front end": (True, False), "map": (False, True)}
-        variants["front end + map"] = (True, True)
-        scores = {"fixed": self.cv_results_[label]["score"]}
-        best, best_score = "fixed", scores["fixed"]
-        for variant, (use_front, use_map) in variants.items():
-            if (use_front and all(f is None for f in front)) or (
-                use_map and all(m is None for m in maps)
-            ):
-                continue
+        def validate(use_front, use_map):
             results = []
             for i, f, m in zip(folds, front, maps):
+                f, m = (f if use_front else None), (m if use_map else None)
                 train, val = np.concatenate(blocks[:i]), blocks[i]
+                # Rows the fold reads (the noise fit too), but the first one.
+                rows = np.arange(1, val[-1] + 1)
+                same_front = f is None or np.array_equal(
+                    f.trusted(data["trust_features"][rows])
+                    & (data["candidate_anchor"][rows] >= 0),
+                    data["ok"][rows] > 0,
+                )
+                if same_front and m is None:  # the fixed tests' very run
+                    results.append(fixed["folds"][i - 1])
+                    continue
                 method = self._method(name)
-                method.front_trust = f if use_front else None
-                method.map_trust = m if use_map else None
+                method.front_trust, method.map_trust = f, m
                 method.fit(data, truth, train, stamps)
                 run, _ = method.run_rows(data, val, truth[val[0]])
+                poses = run.trajectory()
                 results.append(
                     relation_score(
                         stamps[val],
                         truth[val],
-                        run.trajectory(),
+                        poses,
                         self.horizons,
                         self.rotation_weight,
                     )
                 )
-            key = key_of(variant)
-            self.cv_results_[key] = _fold_summary(results)
-            self.cv_results_[key]["harmless"] = self._harmless(self.cv_results_[key])
-            scores[variant] = self.cv_results_[key]["score"]
-            # Where the fixed tests themselves do harm, the score decides.
-            harmless = self.cv_results_[key]["harmless"] or not self._harmless(
-                self.cv_results_[label]
-            )
-            if harmless and scores[variant] < best_score:
-                best, best_score = variant, scores[variant]
+            return _fold_summary(results)
+
+        scores = {"fixed": fixed["score"]}
+        # Where the fixed tests themselves do harm, the score decides.
+        must_be_harmless = self._harmless(fixed)
+        better = []
+        variants = {"front end": (True, False), "map": (False, True)}
+        for variant, (use_front, use_map) in variants.items():
+            if all(c is None for c in (front if use_front else maps)):
+                continue
+            result = self.cv_results_[key_of(variant)] = validate(use_front, use_map)
+            result["harmless"] = self._harmless(result)
+            scores[variant] = result["score"]
+            if (result["harmless"] or not must_be_harmless) and (
+                result["score"] < fixed["score"]
+            ):
+                better.append(variant)
+        if len(better) == 2:  # both help alone: together too?
+            variants["front end + map"] = (True, True)
+            result = self.cv_results_[key_of("front end + map")] = validate(True, True)
+            result["harmless"] = self._harmless(result)
+            scores["front end + map"] = result["score"]
+            if result["harmless"] or not must_be_harmless:
+                better.append("front end + map")
+        best = min(better, key=scores.get, default="fixed")
         use_front, use_map = variants.get(best, (False, False))
         every = np.arange(len(truth))
         kept = (
-            fit_trust(*front_labels(data, truth, every), 0) if use_front else None,
-            fit_trust(*map_labels(tries, truth, len(truth)), 0) if use_map else None,
+            fit_trust(*front_labels(data, truth, every, tolerance), 0)
+            if use_front
+            else None,
+            fit_trust(*map_labels(tries, truth, len(truth), tolerance), 0)
+            if use_map
+            else None,
         )
         self._trust_kept = {
             "front end": "fixed" if kept[0] is None else "learned",
             "map": "fixed" if kept[1] is None else "learned",
             "kept": best,
             "scores": scores,
+            "label_tolerance": [float(tolerance[0]), float(np.degrees(tolerance[1]))],
             "cv_label": None if best == "fixed" else key_of(best),
         }
         return kept

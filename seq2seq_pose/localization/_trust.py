@@ -190,7 +190,7 @@ class RegistrationTrust(ClassifierMixin, BaseEstimator):
     threshold : float, default=0.5
         A registration is trusted when its probability of agreeing is at
         least this.
-    class_weight : {"balanced"} or None, default=None
+    class_weight : {"balanced"}, dict or None, default=None
         Weights of the classes in the fit (``LogisticRegression``'s).
     random_state : int, RandomState instance or None, default=None
         Passed to the logistic regression (its solver is deterministic;
@@ -225,7 +225,7 @@ class RegistrationTrust(ClassifierMixin, BaseEstimator):
     _parameter_constraints = {
         "C": [Interval(Real, 0, None, closed="neither")],
         "threshold": [Interval(Real, 0, 1, closed="both")],
-        "class_weight": [StrOptions({"balanced"}), None],
+        "class_weight": [StrOptions({"balanced"}), dict, None],
         "random_state": ["random_state", Integral, None],
     }
 
@@ -366,7 +366,20 @@ def fit_trust(features, labels, random_state=None):
     )
 
 
-def front_labels(data, truth, rows) -> tuple[np.ndarray, np.ndarray]:
+def trust_tolerance(target_noise) -> tuple[float, float]:
+    """The labels' tolerance (m, rad): :data:`LABEL_TOLERANCE`, widened to
+    three sigmas of the targets' own noise of a relative pose (``sqrt(2)``
+    times the sigmas ``target_noise``) where the targets are noisier."""
+    noise = 3 * np.sqrt(2) * np.asarray(target_noise, np.float64)
+    return (
+        float(max(LABEL_TOLERANCE[0], noise[0])),
+        float(max(LABEL_TOLERANCE[1], noise[1])),
+    )
+
+
+def front_labels(
+    data, truth, rows, tolerance=LABEL_TOLERANCE
+) -> tuple[np.ndarray, np.ndarray]:
     """Features and labels of the front end's registrations on ``rows``: its
     motion from the keyframe against the targets' (keyframes in ``rows``)."""
     rows = np.asarray(rows)
@@ -374,11 +387,13 @@ def front_labels(data, truth, rows) -> tuple[np.ndarray, np.ndarray]:
     use = (anchor >= rows[0]) & np.isfinite(data["trust_features"][rows]).all(axis=1)
     k, a = rows[use], anchor[use]
     target = geometry.relative(truth[a], truth[k])
-    labels = trust_labels(data["candidate_motion"][k], target)
+    labels = trust_labels(data["candidate_motion"][k], target, tolerance)
     return data["trust_features"][k], labels
 
 
-def map_labels(tries, truth, before) -> tuple[np.ndarray, np.ndarray]:
+def map_labels(
+    tries, truth, before, tolerance=LABEL_TOLERANCE
+) -> tuple[np.ndarray, np.ndarray]:
     """Features and labels of map registrations ``(row, pose, features)`` of
     rows before ``before``: the registered pose against the row's target."""
     tries = [t for t in tries if t[0] < before]
@@ -386,7 +401,8 @@ def map_labels(tries, truth, before) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros((0, len(TRUST_FEATURES))), np.zeros(0, bool)
     rows = np.array([t[0] for t in tries])
     poses = np.array([t[1] for t in tries])
-    return np.array([t[2] for t in tries]), trust_labels(poses, truth[rows])
+    features = np.array([t[2] for t in tries])
+    return features, trust_labels(poses, truth[rows], tolerance)
 
 
 def apply_front_trust(trust, data) -> dict:
