@@ -88,7 +88,7 @@ def _registrations(segments, offsets, seed):
         step = rng.normal(size=3) * offset
         guess = geometry.compose(truth, step)
         pose, _, _ = localizer.register(localizer.points(ranges), guess)
-        matched, row = localizer.last
+        matched, row, _ = localizer.last
         features.append(row)
         labels.append(trust_labels(matched, truth)[0])
     return np.array(features), np.array(labels)

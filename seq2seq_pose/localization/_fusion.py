@@ -69,7 +69,7 @@ class FusionRun:
         self.fresh = 0
         self.map_hits: list[tuple[int, np.ndarray]] = []
         self.loop_hits: list[tuple[int, int, np.ndarray]] = []
-        self.map_tries: list[tuple[int, np.ndarray, np.ndarray]] = []  # trust
+        self.map_tries: list[tuple] = []  # (row, pose, features, fixed verdict)
 
     def _estimates(self, nodes):
         if len(self.keys) != len(nodes) or self.fresh >= _REFRESH:

@@ -327,9 +327,10 @@ class ScanToMap:
         record=False,
     ):
         params = dict(params) if wide else {**params, "coarse_distance": 0.0}
-        # A learned trust (RegistrationTrust) replaces the fixed tests; with
-        # it or ``record``, ``last`` is the last registration's base pose and
-        # trust features, trusted or not (None: no registration).
+        # A learned trust (RegistrationTrust) vetoes what the fixed tests
+        # trust; with it or ``record``, ``last`` is the last registration's
+        # base pose, trust features and the fixed tests' verdict (None: no
+        # registration).
         self.trust, self.record, self.last = trust, record, None
         self.registration = ScanToLocalMap(params, geometry_, n_beams)
         points = np.asarray(points, np.float64).reshape(-1, 2)
@@ -359,8 +360,8 @@ class ScanToMap:
         base = geometry.compose(matched, geometry.inverse(self.mount))
         if self.trust is not None or self.record:
             features = registration_features(*self.registration._last)
-            self.last = (base, features)
-            if self.trust is not None:
+            self.last = (base, features, ok)
+            if self.trust is not None and ok:
                 ok = self.trust.trusted_one(features)
         if not ok:
             return pose, inliers, False

@@ -410,8 +410,9 @@ class PoseTracker(
     def _choose_trust(self, label, name, data, truth, stamps, blocks, tries):
         """Learned registration trust for the kept graph, where it validates.
 
-        Per fold, a :class:`RegistrationTrust` of the front end is trained on
-        the fitting blocks' registrations and one of the map on the map
+        A learned trust vetoes registrations the fixed tests trust. Per fold,
+        a :class:`RegistrationTrust` of the front end is trained on the
+        fitting blocks' registrations and one of the map on the map
         registrations of the earlier folds' validation blocks (out of fold:
         the map of a fitting block holds its own scans); the graph is scored
         on the validation block with each. A variant is kept only where its
@@ -448,10 +449,12 @@ class PoseTracker(
                 train, val = np.concatenate(blocks[:i]), blocks[i]
                 # Rows the fold reads (the noise fit too), but the first one.
                 rows = np.arange(1, val[-1] + 1)
+                fixed_ok = data["ok"][rows] > 0
                 same_front = f is None or np.array_equal(
                     f.trusted(data["trust_features"][rows])
-                    & (data["candidate_anchor"][rows] >= 0),
-                    data["ok"][rows] > 0,
+                    & (data["candidate_anchor"][rows] >= 0)
+                    & fixed_ok,
+                    fixed_ok,
                 )
                 if same_front and m is None:  # the fixed tests' very run
                     results.append(fixed["folds"][i - 1])
@@ -552,7 +555,7 @@ class PoseTracker(
             method.record = method.use_map  # map registrations, for the trust
             run, _ = method.run_rows(data, val, truth[val[0]])
             poses = run.trajectory()
-            residuals["tries"].extend((val[k], z, f) for k, z, f in run.map_tries)
+            residuals["tries"].extend((val[k], *rest) for k, *rest in run.map_tries)
             for k, z in run.map_hits:
                 residuals["map"].append((z, truth[val[k]]))
             for a, k, z in run.loop_hits:

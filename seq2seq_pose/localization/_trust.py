@@ -24,10 +24,15 @@ what every registration already has (:data:`TRUST_FEATURES`):
   guess;
 - ``points``: the number of scan points.
 
-The tracker labels each registration by whether it agreed with the targets
-(:func:`trust_labels`) and keeps the classifier in place of the fixed tests
-only where the time-series cross-validation of the training span scores
-better with it (``PoseTracker.fit_summary_["trust"]``).
+The tracker labels each registration the fixed tests trust by whether it
+agreed with the targets (:func:`trust_labels`) and lets the classifier veto
+them only where the time-series cross-validation of the training span
+scores better with it (``PoseTracker.fit_summary_["trust"]``). A veto, not a
+replacement: a classifier that also admitted what the fixed tests reject
+validated marginally better on Intel's training folds and admitted wrong
+map registrations in places its map had not seen, metres off on the test
+span; the fixed tests bound what a registration may be, the classifier
+learns which of those to doubt.
 """
 
 from __future__ import annotations
@@ -380,11 +385,13 @@ def trust_tolerance(target_noise) -> tuple[float, float]:
 def front_labels(
     data, truth, rows, tolerance=LABEL_TOLERANCE
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Features and labels of the front end's registrations on ``rows``: its
-    motion from the keyframe against the targets' (keyframes in ``rows``)."""
+    """Features and labels of the front end's registrations on ``rows`` that
+    the fixed tests trust: its motion from the keyframe against the
+    targets' (keyframes in ``rows``)."""
     rows = np.asarray(rows)
     anchor = data["candidate_anchor"][rows]
     use = (anchor >= rows[0]) & np.isfinite(data["trust_features"][rows]).all(axis=1)
+    use &= data["ok"][rows] > 0
     k, a = rows[use], anchor[use]
     target = geometry.relative(truth[a], truth[k])
     labels = trust_labels(data["candidate_motion"][k], target, tolerance)
@@ -394,9 +401,10 @@ def front_labels(
 def map_labels(
     tries, truth, before, tolerance=LABEL_TOLERANCE
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Features and labels of map registrations ``(row, pose, features)`` of
-    rows before ``before``: the registered pose against the row's target."""
-    tries = [t for t in tries if t[0] < before]
+    """Features and labels of map registrations ``(row, pose, features,
+    fixed verdict)`` of rows before ``before`` that the fixed tests trust:
+    the registered pose against the row's target."""
+    tries = [t for t in tries if t[0] < before and t[3]]
     if not tries:
         return np.zeros((0, len(TRUST_FEATURES))), np.zeros(0, bool)
     rows = np.array([t[0] for t in tries])
@@ -407,10 +415,12 @@ def map_labels(
 
 def apply_front_trust(trust, data) -> dict:
     """``data`` with the front end's trust (``ok``, ``match``, ``anchor``,
-    ``anchor_motion``) decided by ``trust`` rather than the fixed tests."""
+    ``anchor_motion``) where ``trust`` does not veto what the fixed tests
+    trust."""
     if trust is None or "trust_features" not in data:
         return data
     ok = trust.trusted(data["trust_features"]) & (data["candidate_anchor"] >= 0)
+    ok &= np.asarray(data["ok"]) > 0
     out = dict(data)
     out["ok"] = ok.astype(np.float64)
     out["match"] = np.where(ok[:, None], data["candidate_match"], data["match"])
@@ -424,7 +434,7 @@ def trusted_step(trust, stepper, u_match, ok, anchor):
     :func:`apply_front_trust` offline); ``stepper`` the ScanToLocalMap."""
     if trust is None:
         return ok, u_match, anchor
-    if stepper.candidate is None:
+    if not ok or stepper.candidate is None:
         return False, u_match, None
     u, row, motion = stepper.candidate
     if row < 0 or not trust.trusted_one(stepper.features()):
