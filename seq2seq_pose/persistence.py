@@ -106,6 +106,7 @@ TRUSTED_TYPES = (
     "seq2seq_pose.localization._tracker.PoseTracker",
     "seq2seq_pose.localization._candidates._Method",
     "seq2seq_pose.localization._fusion.GraphCandidate",
+    "seq2seq_pose.localization._trust.RegistrationTrust",
     "seq2seq_pose.localization._front_end.ScanMatcher",
     "seq2seq_pose.motion.MotionFeatures",
     "torch.nn.modules.loss.MSELoss",

@@ -7,7 +7,7 @@ import pytest
 from sklearn.base import clone
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from seq2seq_pose import ScanMatcher, SyncTopics, geometry
+from seq2seq_pose import ScanMatcher, SyncTopics, geometry, load_model, save_model
 from seq2seq_pose.datasets import make_monarch_run
 from seq2seq_pose.localization import (
     TRUST_FEATURES,
@@ -248,8 +248,9 @@ def test_front_end_labels_follow_the_targets(tracker, frame):
     assert front_labels(shifted, y, np.arange(len(y)))[1].mean() < 0.05
 
 
-def test_learned_trust_streams_as_it_predicts(tracker, frame):
-    """With learned trust of both kinds the stream gives the offline poses."""
+def test_learned_trust_streams_and_saves_as_it_predicts(tracker, frame, tmp_path):
+    """With learned trust of both kinds the stream and a model file give the
+    offline poses."""
     y = frame[TRUTH].to_numpy()
     data = tracker._data(frame, tracker.matcher_)
     features, labels = front_labels(data, y, np.arange(len(y)))
@@ -273,6 +274,12 @@ def test_learned_trust_streams_as_it_predicts(tracker, frame):
     online = np.array([stream.update(r, o) for r, o in zip(ranges, odom)])
     np.testing.assert_allclose(online, offline, atol=1e-9)
     assert np.isfinite(offline).all()
+    save_model(model, tmp_path / "trust.zip")
+    loaded = load_model(tmp_path / "trust.zip")
+    assert isinstance(loaded.method_.front_trust, RegistrationTrust)
+    np.testing.assert_array_equal(
+        loaded.predict(frame, start=y[0], smooth=False), offline
+    )
 
 
 def test_untrained_tracker_has_no_trust_entry(frame):

@@ -161,6 +161,12 @@ class GraphCandidate:
     """
 
     name = "graph"  # or another of the tracker's graphs
+    # Learned registration trust (RegistrationTrust, None: the fixed tests)
+    # of the front end and of the map; ``record``: keep every map
+    # registration's features (``FusionRun.map_tries``). Class defaults, so
+    # that files written before them load as the fixed tests.
+    front_trust = map_trust = None
+    record = False
 
     def __init__(
         self,
@@ -181,11 +187,6 @@ class GraphCandidate:
             self.noise[key] = np.asarray(value, np.float64)
         self.points = None
         self.name = name or ("graph" if use_map else "graph without map")
-        # Learned registration trust (RegistrationTrust, None: the fixed
-        # tests) of the front end and of the map; ``record``: keep every map
-        # registration's features (``FusionRun.map_tries``).
-        self.front_trust = self.map_trust = None
-        self.record = False
 
     def fit(self, data, truth, rows, stamps=None):
         if truth is None:

@@ -416,8 +416,8 @@ class PoseTracker(
         registrations of the earlier folds' validation blocks (out of fold:
         the map of a fitting block holds its own scans); the graph is scored
         on the validation block with each. A variant is kept only where its
-        mean score beats the fixed tests' and it does no harm at any
-        horizon. Returns ``(front, map)`` classifiers (None: fixed) or None.
+        mean score beats the fixed tests' by more than ``harm_tolerance``
+        (relative) and it does no harm at any horizon. Returns ``(front, map)`` classifiers (None: fixed) or None.
         """
         self._trust_kept = None
         if name not in _GRAPHS or "trust_features" not in data:
@@ -476,6 +476,10 @@ class PoseTracker(
             return _fold_summary(results)
 
         scores = {"fixed": fixed["score"]}
+        # Better by more than the folds can tell apart (harm_tolerance): a
+        # wrong veto of the map's registrations costs metres over a long
+        # span, more than a validation block shows.
+        bar = (1 - self.harm_tolerance) * fixed["score"]
         # Where the fixed tests themselves do harm, the score decides.
         must_be_harmless = self._harmless(fixed)
         better = []
@@ -486,16 +490,14 @@ class PoseTracker(
             result = self.cv_results_[key_of(variant)] = validate(use_front, use_map)
             result["harmless"] = self._harmless(result)
             scores[variant] = result["score"]
-            if (result["harmless"] or not must_be_harmless) and (
-                result["score"] < fixed["score"]
-            ):
+            if (result["harmless"] or not must_be_harmless) and result["score"] < bar:
                 better.append(variant)
         if len(better) == 2:  # both help alone: together too?
             variants["front end + map"] = (True, True)
             result = self.cv_results_[key_of("front end + map")] = validate(True, True)
             result["harmless"] = self._harmless(result)
             scores["front end + map"] = result["score"]
-            if result["harmless"] or not must_be_harmless:
+            if (result["harmless"] or not must_be_harmless) and result["score"] < bar:
                 better.append("front end + map")
         best = min(better, key=scores.get, default="fixed")
         use_front, use_map = variants.get(best, (False, False))
