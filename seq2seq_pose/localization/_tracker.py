@@ -417,7 +417,8 @@ class PoseTracker(
         the map of a fitting block holds its own scans); the graph is scored
         on the validation block with each. A variant is kept only where its
         mean score beats the fixed tests' by more than ``harm_tolerance``
-        (relative) and it does no harm at any horizon. Returns ``(front, map)`` classifiers (None: fixed) or None.
+        (relative) and it does no harm at any horizon. Returns ``(front,
+        map)`` classifiers (None: fixed) or None.
         """
         self._trust_kept = None
         if name not in _GRAPHS or "trust_features" not in data:
