@@ -219,21 +219,41 @@ def test_the_summary_says_which_trust_was_kept(tracker):
     assert trust["map"] in ("fixed", "learned")
     scores = trust["scores"]
     assert scores["fixed"] == tracker.cv_results_[tracker.selected_]["score"]
-    # A learned trust is kept only where it validates better.
-    if trust["kept"] == "fixed":
-        label = tracker.selected_
-        assert all(
-            s >= scores["fixed"]
-            or not tracker.cv_results_[f"{label} + learned trust ({v})"]["harmless"]
-            for v, s in scores.items()
-            if v != "fixed"
-        )
-    else:
-        assert scores[trust["kept"]] == min(scores.values()) < scores["fixed"]
+    # A learned trust is kept only where it validates better, by more than
+    # harm_tolerance, and does no harm.
+    bar = (1 - tracker.harm_tolerance) * scores["fixed"]
+    label = tracker.selected_
+    passing = [
+        v
+        for v, score in scores.items()
+        if v != "fixed"
+        and score < bar
+        and tracker.cv_results_[f"{label} + learned trust ({v})"]["harmless"]
+    ]
+    assert trust["kept"] == min(passing, key=scores.get, default="fixed")
+    # Each kind was validated (scored, or stopped on the last fold: then it
+    # has no entry of its own) or had too few registrations of a class.
+    stopped = trust["not_better_on_the_last_fold"]
+    for kind in ("front end", "map"):
+        where = [kind in scores, kind in stopped, kind in trust["no_classifier"]]
+        assert sum(where) == 1
+    for v in stopped:
+        assert f"{label} + learned trust ({v})" not in tracker.cv_results_
     assert tracker.correction_["trust"] == {
         "front end": trust["front end"],
         "map": trust["map"],
     }
+
+
+def test_a_trust_that_cannot_validate_better_leaves_the_fixed_tests(tracker, frame):
+    model = clone(tracker).set_params(harm_tolerance=0.99)  # a bar of 1 %
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.fit(frame, frame[TRUTH].to_numpy())
+    trust = model.fit_summary_["trust"]
+    assert trust["kept"] == "fixed"
+    assert (trust["front end"], trust["map"]) == ("fixed", "fixed")
+    assert model.method_.front_trust is None and model.method_.map_trust is None
 
 
 def test_front_end_labels_follow_the_targets(tracker, frame):
@@ -287,3 +307,21 @@ def test_untrained_tracker_has_no_trust_entry(frame):
         warnings.simplefilter("ignore")
         model = PoseTracker(matcher=ScanMatcher(scan="scan2")).fit(frame)
     assert "trust" not in model.fit_summary_
+
+
+def test_a_front_end_that_goes_wrong_gets_its_classifier_validated(frame):
+    """Without the laser's mount the matcher's motion is the laser's, off the
+    base's in every turn: both classes of registrations, so the front end's
+    classifier is trained and scored on the folds."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = PoseTracker(
+            matcher=ScanMatcher(scan="scan2"), candidates=["graph"], horizons=(1.0,)
+        ).fit(frame, frame[TRUTH].to_numpy())
+    trust = model.fit_summary_["trust"]
+    assert "front end" not in trust["no_classifier"]
+    stopped = "front end" in trust["not_better_on_the_last_fold"]
+    key = f"{model.selected_} + learned trust (front end)"
+    assert stopped != (key in model.cv_results_)
+    if not stopped:
+        assert len(model.cv_results_[key]["fold_scores"]) == model.n_splits

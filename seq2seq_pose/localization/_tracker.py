@@ -415,9 +415,11 @@ class PoseTracker(
         fitting blocks' registrations and one of the map on the map
         registrations of the earlier folds' validation blocks (out of fold:
         the map of a fitting block holds its own scans); the graph is scored
-        on the validation block with each. A variant is kept only where its
-        mean score beats the fixed tests' by more than ``harm_tolerance``
-        (relative) and it does no harm at any horizon. Returns ``(front,
+        on the validation block with each, the last fold first (a variant
+        not better there is not scored further). A variant is kept only
+        where its score on the last fold and its mean score beat the fixed
+        tests' by more than ``harm_tolerance`` (relative) and it does no harm
+        at any horizon. Returns ``(front,
         map)`` classifiers (None: fixed) or None.
         """
         self._trust_kept = None
@@ -444,8 +446,11 @@ class PoseTracker(
             return f"{label} + learned trust ({variant})"
 
         def validate(use_front, use_map):
-            results = []
-            for i, f, m in zip(folds, front, maps):
+            """The variant's fold summary; None where it already fails to
+            beat the fixed tests by the bar on the last fold (the one fitted
+            on the most rows), where the other folds are not run."""
+            results = {}
+            for i, f, m in reversed(list(zip(folds, front, maps))):
                 f, m = (f if use_front else None), (m if use_map else None)
                 train, val = np.concatenate(blocks[:i]), blocks[i]
                 # Rows the fold reads (the noise fit too), but the first one.
@@ -458,48 +463,60 @@ class PoseTracker(
                     fixed_ok,
                 )
                 if same_front and m is None:  # the fixed tests' very run
-                    results.append(fixed["folds"][i - 1])
-                    continue
-                method = self._method(name)
-                method.front_trust, method.map_trust = f, m
-                method.fit(data, truth, train, stamps)
-                run, _ = method.run_rows(data, val, truth[val[0]])
-                poses = run.trajectory()
-                results.append(
-                    relation_score(
+                    results[i] = fixed["folds"][i - 1]
+                else:
+                    method = self._method(name)
+                    method.front_trust, method.map_trust = f, m
+                    method.fit(data, truth, train, stamps)
+                    run, _ = method.run_rows(data, val, truth[val[0]])
+                    results[i] = relation_score(
                         stamps[val],
                         truth[val],
-                        poses,
+                        run.trajectory(),
                         self.horizons,
                         self.rotation_weight,
                     )
-                )
-            return _fold_summary(results)
+                last = fixed["folds"][i - 1]["score"]
+                if len(results) == 1 and results[i]["score"] >= (1 - tol) * last:
+                    return None
+            return _fold_summary([results[i] for i in folds])
 
         scores = {"fixed": fixed["score"]}
         # Better by more than the folds can tell apart (harm_tolerance): a
         # wrong veto of the map's registrations costs metres over a long
         # span, more than a validation block shows.
-        bar = (1 - self.harm_tolerance) * fixed["score"]
+        tol = self.harm_tolerance
+        bar = (1 - tol) * fixed["score"]
         # Where the fixed tests themselves do harm, the score decides.
         must_be_harmless = self._harmless(fixed)
-        better = []
+        better, stopped, untrained = [], [], []
         variants = {"front end": (True, False), "map": (False, True)}
         for variant, (use_front, use_map) in variants.items():
             if all(c is None for c in (front if use_front else maps)):
+                untrained.append(variant)  # too few of a class, or no map
                 continue
-            result = self.cv_results_[key_of(variant)] = validate(use_front, use_map)
+            result = validate(use_front, use_map)
+            if result is None:
+                stopped.append(variant)
+                continue
+            self.cv_results_[key_of(variant)] = result
             result["harmless"] = self._harmless(result)
             scores[variant] = result["score"]
             if (result["harmless"] or not must_be_harmless) and result["score"] < bar:
                 better.append(variant)
         if len(better) == 2:  # both help alone: together too?
             variants["front end + map"] = (True, True)
-            result = self.cv_results_[key_of("front end + map")] = validate(True, True)
-            result["harmless"] = self._harmless(result)
-            scores["front end + map"] = result["score"]
-            if (result["harmless"] or not must_be_harmless) and result["score"] < bar:
-                better.append("front end + map")
+            result = validate(True, True)
+            if result is None:
+                stopped.append("front end + map")
+            else:
+                self.cv_results_[key_of("front end + map")] = result
+                result["harmless"] = self._harmless(result)
+                scores["front end + map"] = result["score"]
+                if (result["harmless"] or not must_be_harmless) and (
+                    result["score"] < bar
+                ):
+                    better.append("front end + map")
         best = min(better, key=scores.get, default="fixed")
         use_front, use_map = variants.get(best, (False, False))
         every = np.arange(len(truth))
@@ -516,6 +533,8 @@ class PoseTracker(
             "map": "fixed" if kept[1] is None else "learned",
             "kept": best,
             "scores": scores,
+            "not_better_on_the_last_fold": stopped,
+            "no_classifier": untrained,
             "label_tolerance": [float(tolerance[0]), float(np.degrees(tolerance[1]))],
             "cv_label": None if best == "fixed" else key_of(best),
         }
