@@ -78,6 +78,7 @@ def _unfitted():
         "PoseTracker": s2p.PoseTracker(candidates=["odometry"]),
         "ScanMatcher": s2p.ScanMatcher(max_range=20.0),
         "MotionFeatures": s2p.motion.MotionFeatures(mode="pair"),
+        "RegistrationTrust": s2p.localization.RegistrationTrust(C=0.5),
     }
 
 
