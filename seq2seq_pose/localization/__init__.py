@@ -30,7 +30,7 @@ from ._registration import ScanToLocalMap, ScanToMap, map_points
 from ._scores import anchor_spacing
 from ._stream import TrackerStream
 from ._tracker import CANDIDATES, PoseTracker, odometry_between, relation_score
-from ._trust import TRUST_FEATURES, RegistrationTrust, trust_labels
+from ._trust import TRUST_FEATURES, RegistrationTrust, trust_labels, trust_tolerance
 
 __all__ = [
     "CANDIDATES",
@@ -60,4 +60,5 @@ __all__ = [
     "relation_score",
     "step_sigmas",
     "trust_labels",
+    "trust_tolerance",
 ]

@@ -419,8 +419,8 @@ class PoseTracker(
         not better there is not scored further). A variant is kept only
         where its score on the last fold and its mean score beat the fixed
         tests' by more than ``harm_tolerance`` (relative) and it does no harm
-        at any horizon. Returns ``(front,
-        map)`` classifiers (None: fixed) or None.
+        at any horizon. Returns the ``(front end, map)`` classifiers (None:
+        the fixed tests), or None for a candidate that is not a graph.
         """
         self._trust_kept = None
         if name not in _GRAPHS or "trust_features" not in data:

@@ -56,6 +56,7 @@ __all__ = [
     "RegistrationTrust",
     "registration_features",
     "trust_labels",
+    "trust_tolerance",
 ]
 
 TRUST_FEATURES = (
@@ -372,9 +373,31 @@ def fit_trust(features, labels, random_state=None):
 
 
 def trust_tolerance(target_noise) -> tuple[float, float]:
-    """The labels' tolerance (m, rad): :data:`LABEL_TOLERANCE`, widened to
-    three sigmas of the targets' own noise of a relative pose (``sqrt(2)``
-    times the sigmas ``target_noise``) where the targets are noisier."""
+    """The labels' tolerance (m, rad) for targets with the given own noise.
+
+    :data:`LABEL_TOLERANCE` (0.1 m, 2°), widened to three sigmas of the
+    targets' own noise of a relative pose (``sqrt(2)`` times the sigmas)
+    where the targets are noisier: a label says whether the registration
+    went wrong, not whether the target did.
+
+    Parameters
+    ----------
+    target_noise : array-like of shape (2,)
+        Sigmas of the targets' own noise: m per axis, rad
+        (``PoseTracker.target_noise_``).
+
+    Returns
+    -------
+    tolerance : tuple of 2 float
+        Metres and radians, for :func:`trust_labels`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m, rad = trust_tolerance([0.0, np.radians(1.0)])
+    >>> m, round(float(np.degrees(rad)), 2)
+    (0.1, 4.24)
+    """
     noise = 3 * np.sqrt(2) * np.asarray(target_noise, np.float64)
     return (
         float(max(LABEL_TOLERANCE[0], noise[0])),
