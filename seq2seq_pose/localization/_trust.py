@@ -80,18 +80,6 @@ _OVERLAP = 3.0
 _EDGE = 0.5
 
 
-def _line_normals(points: np.ndarray):
-    """Unit normals of the lines through consecutive beams, and where defined."""
-    xy = points[:, :2]
-    tangent = np.zeros_like(xy)
-    tangent[1:-1] = xy[2:] - xy[:-2]
-    length = np.hypot(tangent[:, 0], tangent[:, 1])
-    ok = (length > 1e-9) & (length < 2 * _EDGE)
-    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    normal[ok] /= length[ok, None]
-    return normal, ok
-
-
 def registration_features(result, n_source, tree, points, matched, guess, distance):
     """The :data:`TRUST_FEATURES` of one registration, as an array.
 
@@ -114,34 +102,42 @@ def registration_features(result, n_source, tree, points, matched, guess, distan
     -------
     features : ndarray of shape (len(TRUST_FEATURES),)
     """
+    # Written out element by element: this runs once per registration, and
+    # numpy's per-call overhead would cost more than the registration.
+    x, y = points[:, 0], points[:, 1]
     c, s = np.cos(matched[2]), np.sin(matched[2])
-    xy = points[:, :2] @ np.array([[c, s], [-s, c]]) + matched[:2]
-    _, sq = tree.batch_nearest_neighbor_search(np.column_stack([xy, np.zeros(len(xy))]))
+    placed = np.zeros_like(points)
+    placed[:, 0] = c * x - s * y + matched[0]
+    placed[:, 1] = s * x + c * y + matched[1]
+    _, sq = tree.batch_nearest_neighbor_search(placed)
     sq = np.asarray(sq, np.float64)
-    near = sq <= distance**2
-    normal, has = _line_normals(points)
-    use = near & has
-    # Point-to-line rows d(residual)/d(x, y, yaw) in the scan's frame: the
-    # eigenvalues do not depend on the frame.
-    n = normal[use]
-    p = points[use, :2]
-    jac = np.column_stack([n, n[:, 1] * p[:, 0] - n[:, 0] * p[:, 1]])
-    if len(jac) >= 3:
-        normal_matrix = jac.T @ jac / len(jac)
-        eig = np.linalg.eigvalsh(normal_matrix)
-        lowest = float(np.linalg.eigvalsh(normal_matrix[:2, :2])[0])
+    near = sq <= distance * distance
+    n_near = int(near.sum())
+    # Line normals through the neighbouring beams (beam order), at the
+    # inlier points; rows of d(residual)/d(x, y, yaw) in the scan's frame
+    # (the eigenvalues do not depend on the frame).
+    tx, ty = x[2:] - x[:-2], y[2:] - y[:-2]
+    length = np.sqrt(tx * tx + ty * ty)
+    use = near[1:-1] & (length > 1e-9) & (length < 2 * _EDGE)
+    lowest, cond = 0.0, 12.0
+    if use.sum() >= 3:
+        inv = 1.0 / length[use]
+        nx, ny = -ty[use] * inv, tx[use] * inv
+        r = ny * x[1:-1][use] - nx * y[1:-1][use]
+        k = 1.0 / len(nx)
+        a, b, d = (nx @ nx) * k, (nx @ ny) * k, (ny @ ny) * k
+        e, f, g = (nx @ r) * k, (ny @ r) * k, (r @ r) * k
+        lowest = 0.5 * (a + d) - np.sqrt(0.25 * (a - d) ** 2 + b * b)
+        eig = np.linalg.eigvalsh(np.array([[a, b, e], [b, d, f], [e, f, g]]))
         cond = float(np.log10(eig[-1] / max(eig[0], 1e-12)))
-    else:
-        lowest, cond = 0.0, 12.0
     correction = geometry.relative(guess, matched)
-    size = max(result.num_inliers, 0)
     return np.array(
         [
             float(result.converged),
-            size / max(n_source, 1),
-            float(sq[near].mean()) if near.any() else distance**2,
+            max(result.num_inliers, 0) / max(n_source, 1),
+            float(sq[near].mean()) if n_near else distance**2,
             float((sq <= (_OVERLAP * distance) ** 2).mean()) if len(sq) else 0.0,
-            max(lowest, 0.0),
+            max(float(lowest), 0.0),
             cond,
             float(np.hypot(correction[0], correction[1])),
             float(abs(correction[2])),
