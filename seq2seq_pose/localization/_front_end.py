@@ -315,8 +315,11 @@ class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstima
         self.columns_ = np.asarray(names, dtype=object)
         return self
 
-    def register(self, X):
+    def register(self, X, features=True):
         """Register every row, in order, from a fresh map: the arrays.
+
+        ``features=False`` leaves ``trust_features`` NaN (they cost about as
+        much as a registration; only a learned trust reads them).
 
         Returns
         -------
@@ -363,7 +366,8 @@ class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstima
             if registration.anchor is not None:
                 out["anchor"][k], out["anchor_motion"][k] = registration.anchor
             if registration.candidate is not None:
-                out["trust_features"][k] = registration.features()
+                if features:
+                    out["trust_features"][k] = registration.features()
                 u, row, motion = registration.candidate
                 out["candidate_match"][k] = u
                 out["candidate_anchor"][k], out["candidate_motion"][k] = row, motion

@@ -295,10 +295,10 @@ class PoseTracker(
             self.map_distance,
         )
 
-    def _data(self, X, matcher=None) -> dict:
+    def _data(self, X, matcher=None, features=True) -> dict:
         data = {"odom": geometry.increments(odometry_poses(X, self.odometry)), "X": X}
         if matcher is not None:
-            _, registered = matcher.register(X)
+            _, registered = matcher.register(X, features=features)
             data.update(registered)
             data["ok"] = registered["ok"].astype(np.float64)
             data["ranges"] = X[_beams(X.columns, matcher.scan_)].to_numpy(np.float64)
@@ -725,7 +725,8 @@ class PoseTracker(
                 f"PoseTracker.predict: start pose {start} is not finite"
             )
         matcher, method = self._for_laser(X)
-        data = self._data(X, matcher)
+        # The front end's trust features only where a learned trust reads them.
+        data = self._data(X, matcher, getattr(method, "front_trust", None) is not None)
         rows = np.arange(len(X))
         if isinstance(method, GraphCandidate):
             poses = method.poses(data, rows, start, smooth=smooth)
