@@ -30,6 +30,7 @@ from ._graph import PoseGraph
 from ._loops import LOOP_DEFAULTS, LoopCloser
 from ._noise import DEFAULT_NOISE, fit_noise_models, step_sigmas
 from ._registration import ScanToMap, map_points
+from ._trust import apply_front_trust
 
 __all__ = ["SEGMENT", "FusionRun", "GraphCandidate"]
 
@@ -115,6 +116,7 @@ class FusionRun:
         self.fresh = 0
         self.map_hits: list[tuple[int, np.ndarray]] = []
         self.loop_hits: list[tuple[int, int, np.ndarray]] = []
+        self.map_tries: list[tuple] = []  # (row, pose, features, fixed verdict)
 
     @property
     def rows(self) -> int:
@@ -217,11 +219,14 @@ class FusionRun:
         step = u_odom if u_match is None else np.asarray(u_match, np.float64)
         guess = geometry.compose(self.pose, step)
         points = None if ranges is None else self.points_of(ranges)
-        z, registered = None, False
+        z, registered, tried = None, False, None
         if self.localizer is not None and points is not None:
             z, _, registered = self.localizer.register(points, guess)
+            tried = self.localizer.last
         off = len(self.past)
         k = graph.add_node(guess) + off
+        if tried is not None:  # every registration, trusted or not
+            self.map_tries.append((k, *tried))
         kw = {"robust": self.robust}
         sigmas = step_sigmas(noise["odometry"], u_odom)[0]
         graph.between(k - off - 1, k - off, u_odom, sigmas, **kw)
@@ -277,6 +282,12 @@ class GraphCandidate:
     name = "graph"  # or another of the tracker's graphs
     trained = True  # learns its noise (files of earlier releases: they did)
     segment = SEGMENT  # rows a graph holds (see FusionRun)
+    # Learned registration trust (RegistrationTrust, None: the fixed tests)
+    # of the front end and of the map; ``record``: keep every map
+    # registration's features (``FusionRun.map_tries``). Class defaults, so
+    # that files written before them load as the fixed tests.
+    front_trust = map_trust = None
+    record = False
 
     def __init__(
         self,
@@ -305,6 +316,7 @@ class GraphCandidate:
     def fit(self, data, truth, rows, stamps=None):
         if truth is None or not self.trained:
             return self
+        data = apply_front_trust(self.front_trust, data)
         # Keyframe rows relative to the fitting rows (all before ``rows[-1]``).
         anchors = data["anchor"][rows] - rows[0]
         anchors[(data["anchor"][rows] < rows[0]) | (data["anchor"][rows] < 0)] = -1
@@ -329,6 +341,8 @@ class GraphCandidate:
                 geometry_,
                 n_beams,
                 self.points,
+                trust=self.map_trust,
+                record=self.record,
             )
         loops = (
             LoopCloser(params, geometry_, n_beams, self.loop_settings)
@@ -342,6 +356,7 @@ class GraphCandidate:
 
     def run_rows(self, data, rows, start):
         """Run the graph over ``rows``: the run, and each row's online pose."""
+        data = apply_front_trust(self.front_trust, data)
         ranges = _rows_of(data["ranges"], rows)
         odom, match, ok = data["odom"][rows], data["match"][rows], data["ok"][rows]
         anchors, motions = data["anchor"][rows] - rows[0], data["anchor_motion"][rows]
@@ -367,4 +382,8 @@ class GraphCandidate:
         }
         if self.points is not None:
             out["map_points"] = len(self.points)
+        out["trust"] = {
+            "front end": "fixed" if self.front_trust is None else "learned",
+            "map": "fixed" if self.map_trust is None else "learned",
+        }
         return out

@@ -9,6 +9,7 @@ from ..exceptions import ParameterError, RecordingError
 from ._front_end import _beams
 from ._graph import _gtsam
 from ._registration import ScanToLocalMap
+from ._trust import trusted_step
 
 __all__ = ["TrackerStream"]
 
@@ -140,6 +141,10 @@ class TrackerStream:
                 )
             u_match, _, ok = self._matcher.step(ranges, u_odom)
             anchor = self._matcher.anchor
+            trust = getattr(self.method, "front_trust", None)  # learned trust
+            ok, u_match, anchor = trusted_step(
+                trust, self._matcher, u_match, ok, anchor
+            )
         self.odometry = odom
         first = self.rows == 0
         self.rows += 1

@@ -37,6 +37,7 @@ from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
 from ._noise import fit_noise_models, fit_pose_noise
+from ._trust import fit_trust, front_labels, map_labels, trust_tolerance
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
@@ -152,10 +153,16 @@ class PoseTracker(
     fit_summary_ : dict
         ``selected``, ``fused`` (the sources of the kept candidate), whether
         it was ``trained``, the ``loops`` and map registrations found in the
-        validation folds, and per horizon the kept candidate's and the
-        odometry's validation errors.
+        validation folds, per horizon the kept candidate's and the
+        odometry's validation errors, and for a pose graph ``trust``: which
+        registration trust was kept for the front end's and the map's
+        registrations (``"learned"``: a
+        :class:`~seq2seq_pose.localization.RegistrationTrust` trained on the
+        training span, where the folds score better with it; else
+        ``"fixed"``: the matcher's tests), with each variant's score.
     correction_ : dict or None
-        What the kept candidate fitted (noise models, map size, gains).
+        What the kept candidate fitted (noise models, map size, gains, which
+        registration trust).
     map_points_ : ndarray of shape (m, 2) or None
         The map of the training span, when the kept candidate uses one.
     matcher_ : ScanMatcher or None
@@ -314,10 +321,10 @@ class PoseTracker(
             self.map_distance,
         )
 
-    def _data(self, X, matcher=None) -> dict:
+    def _data(self, X, matcher=None, features=True) -> dict:
         data = {"odom": geometry.increments(odometry_poses(X, self.odometry)), "X": X}
         if matcher is not None:
-            _, registered = matcher.register(X)
+            _, registered = matcher.register(X, features=features)
             data.update(registered)
             data["ok"] = registered["ok"].astype(np.float64)
             data["ranges"] = X[_beams(X.columns, matcher.scan_)].to_numpy(np.float64)
@@ -330,10 +337,12 @@ class PoseTracker(
             return X[STAMP].to_numpy(np.float64)
         return np.arange(len(X), dtype=np.float64)
 
-    def _keep(self, X, label, name, data, truth, stamps=None, learned=None):
+    def _keep(self, X, label, name, data, truth, stamps=None, learned=None, trust=None):
         """Refit the candidate kept on all rows; set the fitted attributes."""
         self.selected_ = label
         self.method_ = self._method(name, learned)
+        if trust is not None:  # a pose graph's learned registration trust
+            self.method_.front_trust, self.method_.map_trust = trust
         self.method_.fit(data, truth, np.arange(len(X)), stamps)
         self.correction_ = self.method_.summary()
         self.matcher_ = data.get("matcher") if name in NEEDS_MATCHING else None
@@ -368,6 +377,7 @@ class PoseTracker(
         self._check_X(X)
         names = self._candidates()
         self.fit_seconds_, self.cv_results_ = {}, {}
+        self._trust_kept = None
         if y is None:
             return self._fit_untrained(X, names)
         truth = np.asarray(y, np.float64)
@@ -394,7 +404,8 @@ class PoseTracker(
         # A target anchored on the odometry is scored between its corrected
         # poses only: between them it is the odometry itself.
         anchors = anchor_rows(stamps, data[0]["odom"], truth)
-        options, residuals = {}, [{"map": [], "loop": []} for _ in pairs]
+        options = {}
+        residuals = [{"map": [], "loop": [], "tries": []} for _ in pairs]
         for name in dict.fromkeys(["odometry", *names]):  # the reference first
             uses = range(len(pairs)) if name in NEEDS_MATCHING else [0]
             for j in uses:
@@ -420,9 +431,140 @@ class PoseTracker(
         label = self._select(options)
         name, j = options[label]
         learned = _learned_noise(residuals[j])
-        self._keep(X, label, name, data[j], truth, stamps, learned)
+        trust = self._choose_trust(
+            label, name, data[j], truth, stamps, blocks, residuals[j]["tries"], anchors
+        )
+        self._keep(X, label, name, data[j], truth, stamps, learned, trust)
         self.fit_seconds_["selection"] = time.perf_counter() - start
         return self._summarize(X, trained=True, residuals=residuals[j])
+
+    def _choose_trust(self, label, name, data, truth, stamps, blocks, tries, anchors):
+        """Learned registration trust for the kept graph, where it validates.
+
+        A learned trust vetoes registrations the fixed tests trust. Per fold,
+        a :class:`RegistrationTrust` of the front end is trained on the
+        fitting blocks' registrations and one of the map on the map
+        registrations of the earlier folds' validation blocks (out of fold:
+        the map of a fitting block holds its own scans); the graph is scored
+        on the validation block with each, the last fold first (a variant
+        not better there is not scored further). A variant is kept only
+        where its score on the last fold and its mean score beat the fixed
+        tests' by more than ``harm_tolerance`` (relative) and it does no harm
+        at any horizon. Returns the ``(front end, map)`` classifiers (None:
+        the fixed tests), or None for a candidate that is not a graph.
+        """
+        self._trust_kept = None
+        if name not in _GRAPHS or "trust_features" not in data:
+            return None
+        tolerance = trust_tolerance(self.target_noise_)
+        folds = range(1, len(blocks))
+        front = [
+            fit_trust(
+                *front_labels(data, truth, np.concatenate(blocks[:i]), tolerance), 0
+            )
+            for i in folds
+        ]
+        uses_map = _GRAPHS[name][0]
+        maps = [
+            fit_trust(*map_labels(tries, truth, blocks[i][0], tolerance), 0)
+            if uses_map
+            else None
+            for i in folds
+        ]
+        fixed = self.cv_results_[label]
+
+        def key_of(variant):
+            return f"{label} + learned trust ({variant})"
+
+        def validate(use_front, use_map):
+            """The variant's fold summary; None where it already fails to
+            beat the fixed tests by the bar on the last fold (the one fitted
+            on the most rows), where the other folds are not run."""
+            results = {}
+            for i, f, m in reversed(list(zip(folds, front, maps))):
+                f, m = (f if use_front else None), (m if use_map else None)
+                train, val = np.concatenate(blocks[:i]), blocks[i]
+                # Rows the fold reads (the noise fit too), but the first one.
+                rows = np.arange(1, val[-1] + 1)
+                fixed_ok = data["ok"][rows] > 0
+                same_front = f is None or np.array_equal(
+                    f.trusted(data["trust_features"][rows])
+                    & (data["candidate_anchor"][rows] >= 0)
+                    & fixed_ok,
+                    fixed_ok,
+                )
+                if same_front and m is None:  # the fixed tests' very run
+                    results[i] = fixed["folds"][i - 1]
+                else:
+                    method = self._method(name)
+                    method.front_trust, method.map_trust = f, m
+                    method.fit(data, truth, train, stamps)
+                    run, _ = method.run_rows(data, val, truth[val[0]])
+                    poses = run.trajectory()
+                    results[i] = self._score(stamps, truth, val, poses, anchors)
+                last = fixed["folds"][i - 1]["score"]
+                if len(results) == 1 and results[i]["score"] >= (1 - tol) * last:
+                    return None
+            return _fold_summary([results[i] for i in folds])
+
+        scores = {"fixed": fixed["score"]}
+        # Better by more than the folds can tell apart (harm_tolerance): a
+        # wrong veto of the map's registrations costs metres over a long
+        # span, more than a validation block shows.
+        tol = self.harm_tolerance
+        bar = (1 - tol) * fixed["score"]
+        # Where the fixed tests themselves do harm, the score decides.
+        must_be_harmless = self._harmless(fixed)
+        better, stopped, untrained = [], [], []
+        variants = {"front end": (True, False), "map": (False, True)}
+        for variant, (use_front, use_map) in variants.items():
+            if all(c is None for c in (front if use_front else maps)):
+                untrained.append(variant)  # too few of a class, or no map
+                continue
+            result = validate(use_front, use_map)
+            if result is None:
+                stopped.append(variant)
+                continue
+            self.cv_results_[key_of(variant)] = result
+            result["harmless"] = self._harmless(result)
+            scores[variant] = result["score"]
+            if (result["harmless"] or not must_be_harmless) and result["score"] < bar:
+                better.append(variant)
+        if len(better) == 2:  # both help alone: together too?
+            variants["front end + map"] = (True, True)
+            result = validate(True, True)
+            if result is None:
+                stopped.append("front end + map")
+            else:
+                self.cv_results_[key_of("front end + map")] = result
+                result["harmless"] = self._harmless(result)
+                scores["front end + map"] = result["score"]
+                if (result["harmless"] or not must_be_harmless) and (
+                    result["score"] < bar
+                ):
+                    better.append("front end + map")
+        best = min(better, key=scores.get, default="fixed")
+        use_front, use_map = variants.get(best, (False, False))
+        every = np.arange(len(truth))
+        kept = (
+            fit_trust(*front_labels(data, truth, every, tolerance), 0)
+            if use_front
+            else None,
+            fit_trust(*map_labels(tries, truth, len(truth), tolerance), 0)
+            if use_map
+            else None,
+        )
+        self._trust_kept = {
+            "front end": "fixed" if kept[0] is None else "learned",
+            "map": "fixed" if kept[1] is None else "learned",
+            "kept": best,
+            "scores": scores,
+            "not_better_on_the_last_fold": stopped,
+            "no_classifier": untrained,
+            "label_tolerance": [float(tolerance[0]), float(np.degrees(tolerance[1]))],
+            "cv_label": None if best == "fixed" else key_of(best),
+        }
+        return kept
 
     def _blocks(self, n, names):
         """The time-series blocks, or None when too few rows to validate on."""
@@ -459,8 +601,10 @@ class PoseTracker(
         method = self._method(name)
         method.fit(data, truth, train, stamps)
         if isinstance(method, GraphCandidate):
+            method.record = method.use_map  # map registrations, for the trust
             run, _ = method.run_rows(data, val, truth[val[0]])
             poses = run.trajectory()
+            residuals["tries"].extend((val[k], *rest) for k, *rest in run.map_tries)
             for k, z in run.map_hits:
                 residuals["map"].append((z, truth[val[k]]))
             for a, k, z in run.loop_hits:
@@ -469,6 +613,11 @@ class PoseTracker(
                 )
         else:
             poses = method.poses(data, val, truth[val[0]])
+        return self._score(stamps, truth, val, poses, anchors)
+
+    def _score(self, stamps, truth, val, poses, anchors):
+        """The relation score of ``poses`` of the rows ``val`` (between the
+        target's ``anchors`` where it has them)."""
         rows = anchors[(anchors >= val[0]) & (anchors <= val[-1])]
         return relation_score(
             stamps[val],
@@ -487,21 +636,26 @@ class PoseTracker(
         )
         return models["targets"]
 
-    def _select(self, options) -> str:
-        """The best-scoring candidate no worse than the odometry at any horizon."""
+    def _harmless(self, r) -> bool:
+        """Whether validation results ``r`` are no worse than the odometry's
+        at every judged horizon (see ``harm_tolerance``)."""
         reference = self.cv_results_["odometry"]
         tol = self.harm_tolerance
         floor_m = max(_HARM_FLOOR[0], 2 * self.target_noise_[0])
         floor_deg = max(_HARM_FLOOR[1], np.degrees(2 * self.target_noise_[1]))
         judged = list(reference["trans_m"])
+        return all(
+            r["trans_m"].get(h, np.inf) <= (1 + tol) * reference["trans_m"][h] + floor_m
+            and r["rot_deg"].get(h, np.inf)
+            <= (1 + tol) * reference["rot_deg"][h] + floor_deg
+            for h in judged
+        )
+
+    def _select(self, options) -> str:
+        """The best-scoring candidate no worse than the odometry at any horizon."""
         for label in self.cv_results_:
-            r = self.cv_results_[label]
-            r["harmless"] = all(
-                r["trans_m"].get(h, np.inf)
-                <= (1 + tol) * reference["trans_m"][h] + floor_m
-                and r["rot_deg"].get(h, np.inf)
-                <= (1 + tol) * reference["rot_deg"][h] + floor_deg
-                for h in judged
+            self.cv_results_[label]["harmless"] = self._harmless(
+                self.cv_results_[label]
             )
         harmless = [c for c in options if self.cv_results_[c]["harmless"]]
         if not harmless:  # the odometry is no candidate
@@ -548,13 +702,17 @@ class PoseTracker(
             "untrained graph": ["odometry", "scan matching", "loop closures"],
         }.get(name, [name])
         summary = {"selected": self.selected_, "fused": sources, "trained": trained}
+        if getattr(self, "_trust_kept", None) is not None:
+            summary["trust"] = dict(self._trust_kept)
         if residuals is not None:
             summary["validation_loops"] = len(residuals["loop"])
             summary["validation_map_registrations"] = len(residuals["map"])
             summary["target_noise"] = [float(v) for v in self.target_noise_]
             summary["target_spacing_s"] = float(self.target_spacing_)
         if self.cv_results_:
-            kept, odo = self.cv_results_[self.selected_], self.cv_results_["odometry"]
+            trusted = summary.get("trust", {}).get("cv_label")
+            kept = self.cv_results_[trusted or self.selected_]
+            odo = self.cv_results_["odometry"]
             summary["by_horizon"] = {
                 h: {
                     "trans_m": kept["trans_m"][h],
