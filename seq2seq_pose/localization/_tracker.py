@@ -36,8 +36,8 @@ from ..recording import STAMP, laser_changes, motion_between
 from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
-from ._noise import fit_noise_models, fit_pose_noise
-from ._trust import fit_trust, front_labels, map_labels, trust_tolerance
+from ._noise import fit_noise_models
+from ._selection import choose_trust, fold_summary, learned_noise
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
@@ -422,7 +422,7 @@ class PoseTracker(
                     )
                     for i in range(1, len(blocks))
                 ]
-                self.cv_results_[label] = _fold_summary(folds)
+                self.cv_results_[label] = fold_summary(folds)
                 self.fit_seconds_[f"cv {label}"] = time.perf_counter() - started
         if "odometry" not in names:
             options.pop("odometry")
@@ -430,141 +430,23 @@ class PoseTracker(
         self.target_spacing_ = anchor_spacing(stamps, data[0]["odom"], truth)
         label = self._select(options)
         name, j = options[label]
-        learned = _learned_noise(residuals[j])
-        trust = self._choose_trust(
-            label, name, data[j], truth, stamps, blocks, residuals[j]["tries"], anchors
+        learned = learned_noise(residuals[j])
+        uses_map = _GRAPHS[name][0] if name in _GRAPHS else None
+        trust, self._trust_kept = choose_trust(
+            self,
+            label,
+            name,
+            uses_map,
+            data[j],
+            truth,
+            stamps,
+            blocks,
+            residuals[j]["tries"],
+            anchors,
         )
         self._keep(X, label, name, data[j], truth, stamps, learned, trust)
         self.fit_seconds_["selection"] = time.perf_counter() - start
         return self._summarize(X, trained=True, residuals=residuals[j])
-
-    def _choose_trust(self, label, name, data, truth, stamps, blocks, tries, anchors):
-        """Learned registration trust for the kept graph, where it validates.
-
-        A learned trust vetoes registrations the fixed tests trust. Per fold,
-        a :class:`RegistrationTrust` of the front end is trained on the
-        fitting blocks' registrations and one of the map on the map
-        registrations of the earlier folds' validation blocks (out of fold:
-        the map of a fitting block holds its own scans); the graph is scored
-        on the validation block with each, the last fold first (a variant
-        not better there is not scored further). A variant is kept only
-        where its score on the last fold and its mean score beat the fixed
-        tests' by more than ``harm_tolerance`` (relative) and it does no harm
-        at any horizon. Returns the ``(front end, map)`` classifiers (None:
-        the fixed tests), or None for a candidate that is not a graph.
-        """
-        self._trust_kept = None
-        if name not in _GRAPHS or "trust_features" not in data:
-            return None
-        tolerance = trust_tolerance(self.target_noise_)
-        folds = range(1, len(blocks))
-        front = [
-            fit_trust(
-                *front_labels(data, truth, np.concatenate(blocks[:i]), tolerance), 0
-            )
-            for i in folds
-        ]
-        uses_map = _GRAPHS[name][0]
-        maps = [
-            fit_trust(*map_labels(tries, truth, blocks[i][0], tolerance), 0)
-            if uses_map
-            else None
-            for i in folds
-        ]
-        fixed = self.cv_results_[label]
-
-        def key_of(variant):
-            return f"{label} + learned trust ({variant})"
-
-        def validate(use_front, use_map):
-            """The variant's fold summary; None where it already fails to
-            beat the fixed tests by the bar on the last fold (the one fitted
-            on the most rows), where the other folds are not run."""
-            results = {}
-            for i, f, m in reversed(list(zip(folds, front, maps))):
-                f, m = (f if use_front else None), (m if use_map else None)
-                train, val = np.concatenate(blocks[:i]), blocks[i]
-                # Rows the fold reads (the noise fit too), but the first one.
-                rows = np.arange(1, val[-1] + 1)
-                fixed_ok = data["ok"][rows] > 0
-                same_front = f is None or np.array_equal(
-                    f.trusted(data["trust_features"][rows])
-                    & (data["candidate_anchor"][rows] >= 0)
-                    & fixed_ok,
-                    fixed_ok,
-                )
-                if same_front and m is None:  # the fixed tests' very run
-                    results[i] = fixed["folds"][i - 1]
-                else:
-                    method = self._method(name)
-                    method.front_trust, method.map_trust = f, m
-                    method.fit(data, truth, train, stamps)
-                    run, _ = method.run_rows(data, val, truth[val[0]])
-                    poses = run.trajectory()
-                    results[i] = self._score(stamps, truth, val, poses, anchors)
-                last = fixed["folds"][i - 1]["score"]
-                if len(results) == 1 and results[i]["score"] >= (1 - tol) * last:
-                    return None
-            return _fold_summary([results[i] for i in folds])
-
-        scores = {"fixed": fixed["score"]}
-        # Better by more than the folds can tell apart (harm_tolerance): a
-        # wrong veto of the map's registrations costs metres over a long
-        # span, more than a validation block shows.
-        tol = self.harm_tolerance
-        bar = (1 - tol) * fixed["score"]
-        # Where the fixed tests themselves do harm, the score decides.
-        must_be_harmless = self._harmless(fixed)
-        better, stopped, untrained = [], [], []
-        variants = {"front end": (True, False), "map": (False, True)}
-        for variant, (use_front, use_map) in variants.items():
-            if all(c is None for c in (front if use_front else maps)):
-                untrained.append(variant)  # too few of a class, or no map
-                continue
-            result = validate(use_front, use_map)
-            if result is None:
-                stopped.append(variant)
-                continue
-            self.cv_results_[key_of(variant)] = result
-            result["harmless"] = self._harmless(result)
-            scores[variant] = result["score"]
-            if (result["harmless"] or not must_be_harmless) and result["score"] < bar:
-                better.append(variant)
-        if len(better) == 2:  # both help alone: together too?
-            variants["front end + map"] = (True, True)
-            result = validate(True, True)
-            if result is None:
-                stopped.append("front end + map")
-            else:
-                self.cv_results_[key_of("front end + map")] = result
-                result["harmless"] = self._harmless(result)
-                scores["front end + map"] = result["score"]
-                if (result["harmless"] or not must_be_harmless) and (
-                    result["score"] < bar
-                ):
-                    better.append("front end + map")
-        best = min(better, key=scores.get, default="fixed")
-        use_front, use_map = variants.get(best, (False, False))
-        every = np.arange(len(truth))
-        kept = (
-            fit_trust(*front_labels(data, truth, every, tolerance), 0)
-            if use_front
-            else None,
-            fit_trust(*map_labels(tries, truth, len(truth), tolerance), 0)
-            if use_map
-            else None,
-        )
-        self._trust_kept = {
-            "front end": "fixed" if kept[0] is None else "learned",
-            "map": "fixed" if kept[1] is None else "learned",
-            "kept": best,
-            "scores": scores,
-            "not_better_on_the_last_fold": stopped,
-            "no_classifier": untrained,
-            "label_tolerance": [float(tolerance[0]), float(np.degrees(tolerance[1]))],
-            "cv_label": None if best == "fixed" else key_of(best),
-        }
-        return kept
 
     def _blocks(self, n, names):
         """The time-series blocks, or None when too few rows to validate on."""
@@ -876,31 +758,3 @@ def _laser_changes(matcher, X, fitted_columns) -> list[str]:
     before = {**matcher.geometry_, "beams": len(_beams(fitted_columns, matcher.scan_))}
     after = {**now, "beams": len(_beams(X.columns, matcher.scan_))}
     return laser_changes(before, after)
-
-
-def _fold_summary(folds) -> dict:
-    """Mean score and per-horizon errors of a candidate over its folds."""
-    horizons = dict.fromkeys(h for f in folds for h in f["trans_m"])
-    return {
-        "score": float(np.mean([f["score"] for f in folds])),
-        "fold_scores": [f["score"] for f in folds],
-        "trans_m": {
-            h: float(np.mean([f["trans_m"][h] for f in folds if h in f["trans_m"]]))
-            for h in horizons
-        },
-        "rot_deg": {
-            h: float(np.mean([f["rot_deg"][h] for f in folds if h in f["rot_deg"]]))
-            for h in horizons
-        },
-        "folds": folds,
-    }
-
-
-def _learned_noise(residuals) -> dict:
-    """Sigmas of the map and loop factors from out-of-fold registrations."""
-    learned = {}
-    for key in ("map", "loop"):
-        if len(residuals[key]) >= 10:
-            measured, truth = (np.array(v) for v in zip(*residuals[key]))
-            learned[key] = fit_pose_noise(measured, truth)
-    return learned
