@@ -72,7 +72,7 @@ def test_long_recording_predicts_with_the_best_model():
     done = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "bench_long_recording.py"),
          "--model", "best", "--minutes", "0.5", "--fit-seconds", "20",
-         "--tracemalloc", "2"],
+         "--chunk-sizes", "100", "--tracemalloc", "2"],
         capture_output=True, text=True, timeout=300, cwd=ROOT,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )  # fmt: skip
@@ -81,8 +81,8 @@ def test_long_recording_predicts_with_the_best_model():
     assert lines[0].startswith("make_model(preset='best') fitted on a simulated 20 s")
     row = lines[2].split()
     # 30 s of the 10 Hz rear laser: one pose per scan (but an edge one the
-    # synchronization drops, outside the odometry's span), in one pass
-    assert row[:2] == ["0.5", "-"] and 295 <= int(row[2]) <= 300
+    # synchronization drops, outside the odometry's span), in chunks of 100
+    assert row[:2] == ["0.5", "100"] and 295 <= int(row[2]) <= 300
     assert all(float(v) >= 0 for v in row[3:])
     assert "traced Python peak" in lines[3] and len(lines) == 6
 

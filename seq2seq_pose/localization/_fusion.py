@@ -68,6 +68,11 @@ class FusionRun:
     frozen keyframe, and a matcher factor from a frozen keyframe, become
     unary factors on the new row, as a map registration is.
 
+    Where GTSAM cannot solve the graph (an indeterminate system: a long run
+    with nothing but odometry leaves the pose's uncertainty too large beside
+    the start's), the rows so far are frozen at their online poses and a new
+    graph goes on from the guess of the row, with a :class:`DataWarning`.
+
     Parameters
     ----------
     noise : dict
@@ -88,10 +93,6 @@ class FusionRun:
     segment : int, default=SEGMENT
         Rows a graph holds before its rows are frozen (at least 2).
 
-    Where GTSAM cannot solve the graph (an indeterminate system: a long run
-    with nothing but odometry leaves the pose's uncertainty too large beside
-    the start's), the rows so far are frozen at their online poses and a new
-    graph goes on from the guess of the row, with a :class:`DataWarning`.
     """
 
     def __init__(
