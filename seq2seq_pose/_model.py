@@ -365,9 +365,12 @@ class PoseModel(BaseEstimator):
             Each chunk is predicted with enough rows of history (and, for
             centred filters, of future) around it for the network windows
             and the median/slope filters: the poses equal those of
-            ``chunk_size=None`` (everything at once) to rounding. A warning
-            that several chunks raise (e.g. the tokenizer's clipping, with
-            each chunk's counts) is shown once, with the number of repeats.
+            ``chunk_size=None`` (everything at once) to rounding. A model
+            that integrates motion (``make_model(preset="best")``) runs the
+            chunks through one stream of its state (the matcher's map, the
+            pose graph): the same poses as one pass. A warning that several
+            chunks raise (e.g. the tokenizer's clipping, with each chunk's
+            counts) is shown once, with the number of repeats.
         progress : bool, default=False
             Show a tqdm progress bar over the chunks (if tqdm is installed).
         start : array-like of shape (3,) or None, default=None
