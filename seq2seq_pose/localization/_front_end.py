@@ -44,6 +44,7 @@ from ..recording import (
     STAMP,
     column,
     is_range_field,
+    laser_changes,
     laser_topics,
     split_column,
     synced_poses,
@@ -314,6 +315,16 @@ class ScanMatcher(NewParametersLoadAsDefaults, FrameTransformerMixin, BaseEstima
         ]
         self.columns_ = np.asarray(names, dtype=object)
         return self
+
+    def laser_changes(self, X) -> list[str]:
+        """How the laser of the frame ``X`` differs from the one fitted on
+        (geometry and beam count; empty where it is the same)."""
+        check_is_fitted(self)
+        now = X.attrs.get("laser", {}).get(self.scan_, {})
+        fitted = len(_beams(self.feature_names_in_, self.scan_))
+        before = {**self.geometry_, "beams": fitted}
+        after = {**now, "beams": len(_beams(X.columns, self.scan_))}
+        return laser_changes(before, after)
 
     def register(self, X, features=True):
         """Register every row, in order, from a fresh map: the arrays.

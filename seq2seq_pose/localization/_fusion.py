@@ -92,7 +92,6 @@ class FusionRun:
         is a gross error, a motion a few sigmas off is not.
     segment : int, default=SEGMENT
         Rows a graph holds before its rows are frozen (at least 2).
-
     """
 
     def __init__(
@@ -118,11 +117,6 @@ class FusionRun:
         self.map_hits: list[tuple[int, np.ndarray]] = []
         self.loop_hits: list[tuple[int, int, np.ndarray]] = []
         self.map_tries: list[tuple] = []  # (row, pose, features, fixed verdict)
-
-    @property
-    def rows(self) -> int:
-        """Rows added so far."""
-        return len(self.past) + self.graph.n
 
     def _poses(self, rows) -> np.ndarray:
         """Current estimates of ``rows`` (frozen or in the graph)."""

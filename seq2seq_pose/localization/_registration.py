@@ -127,8 +127,8 @@ class ScanToLocalMap:
         and for a ``target`` ``(cloud, tree)``.
 
         Only what the registration reads is computed: point-to-point ICP
-        needs neither normals nor covariances (their estimation is ~20x the
-        cost of the downsampling, and most of a scan's registration time),
+        needs neither normals nor covariances (their estimation costs far
+        more than the downsampling, and most of a scan's registration time),
         point-to-plane ICP needs the target's normals, GICP both sides'
         covariances.
         """

@@ -1,15 +1,55 @@
 """How the tracker chooses on its time-series folds: the folds' summary, the
-noise of the map and loop factors from out-of-fold registrations, and the
-learned registration trust where it validates better than the fixed tests."""
+noise of the map and loop factors from out-of-fold registrations, the
+learned registration trust where it validates better than the fixed tests,
+and the summary of what was kept (``fit_summary_``)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from .._warnings import warn
+from ..exceptions import DataWarning, RecordingError
 from ._noise import fit_pose_noise
 from ._trust import fit_trust, front_labels, map_labels, trust_tolerance
 
-__all__ = ["choose_trust", "fold_summary", "learned_noise"]
+__all__ = [
+    "choose_trust",
+    "fit_summary",
+    "fold_summary",
+    "learned_noise",
+    "time_series_blocks",
+]
+
+
+def time_series_blocks(n, n_splits, window, names):
+    """The ``n_splits + 1`` consecutive blocks of ``n`` rows of the tracker's
+    time-series folds (fewer where the rows allow fewer of ``2 * window``
+    rows), or None when too few rows to validate on (``names``: the
+    candidates; without the odometry among them, an error)."""
+    # As many folds as the rows allow, up to n_splits: a short recording
+    # still gets a validated choice rather than an error.
+    folds = min(n_splits, n // (2 * window) - 1)
+    if folds < 1:
+        if "odometry" not in names:
+            raise RecordingError(
+                f"PoseTracker: {n} rows are too few to validate on: one "
+                f"fold needs {4 * window} rows (window={window})"
+            )
+        # Nothing can be validated: the odometry, which needs no fit, is
+        # the one choice that does no harm.
+        warn(
+            f"PoseTracker: {n} rows are too few to validate on (one fold "
+            f"needs {4 * window}); keeping the odometry",
+            DataWarning,
+        )
+        return None
+    if folds < n_splits:
+        warn(
+            f"PoseTracker: {n} rows allow {folds} time-series fold(s) of "
+            f"at least {2 * window} rows, not n_splits={n_splits}",
+            DataWarning,
+        )
+    return np.array_split(np.arange(n), folds + 1)
 
 
 def fold_summary(folds) -> dict:
@@ -38,6 +78,36 @@ def learned_noise(residuals) -> dict:
             measured, truth = (np.array(v) for v in zip(*residuals[key]))
             learned[key] = fit_pose_noise(measured, truth)
     return learned
+
+
+def fit_summary(tracker, sources, trained, residuals=None, trust=None) -> dict:
+    """A fitted tracker's ``fit_summary_``: what it kept and fused
+    (``sources``), whether it was ``trained``, the registrations of its
+    validation folds (``residuals``), the registration ``trust`` chosen, and
+    the kept candidate's and the odometry's validation errors per horizon."""
+    summary = {"selected": tracker.selected_, "fused": sources, "trained": trained}
+    if trust is not None:  # a pose graph's registration trust
+        summary["trust"] = trust
+    if residuals is not None:
+        summary["validation_loops"] = len(residuals["loop"])
+        summary["validation_map_registrations"] = len(residuals["map"])
+        summary["target_noise"] = [float(v) for v in tracker.target_noise_]
+        summary["target_spacing_s"] = float(tracker.target_spacing_)
+    if tracker.cv_results_:
+        trusted = summary.get("trust", {}).get("cv_label")
+        kept = tracker.cv_results_[trusted or tracker.selected_]
+        odo = tracker.cv_results_["odometry"]
+        summary["by_horizon"] = {
+            h: {
+                "trans_m": kept["trans_m"][h],
+                "rot_deg": kept["rot_deg"][h],
+                "odometry_trans_m": odo["trans_m"][h],
+                "odometry_rot_deg": odo["rot_deg"][h],
+            }
+            for h in odo["trans_m"]
+            if h in kept["trans_m"]
+        }
+    return summary
 
 
 def choose_trust(
@@ -75,6 +145,13 @@ def choose_trust(
         for i in folds
     ]
     fixed = tracker.cv_results_[label]
+    # Better by more than the folds can tell apart (harm_tolerance): a
+    # wrong veto of the map's registrations costs metres over a long
+    # span, more than a validation block shows.
+    tol = tracker.harm_tolerance
+    bar = (1 - tol) * fixed["score"]
+    # Where the fixed tests themselves do harm, the score decides.
+    must_be_harmless = tracker._harmless(fixed)
 
     def key_of(variant):
         return f"{label} + learned trust ({variant})"
@@ -111,39 +188,29 @@ def choose_trust(
         return fold_summary([results[i] for i in folds])
 
     scores = {"fixed": fixed["score"]}
-    # Better by more than the folds can tell apart (harm_tolerance): a
-    # wrong veto of the map's registrations costs metres over a long
-    # span, more than a validation block shows.
-    tol = tracker.harm_tolerance
-    bar = (1 - tol) * fixed["score"]
-    # Where the fixed tests themselves do harm, the score decides.
-    must_be_harmless = tracker._harmless(fixed)
     better, stopped, untrained = [], [], []
-    variants = {"front end": (True, False), "map": (False, True)}
-    for variant, (use_front, use_map) in variants.items():
-        if all(c is None for c in (front if use_front else maps)):
-            untrained.append(variant)  # too few of a class, or no map
-            continue
+
+    def score(variant, use_front, use_map):
+        """Validate a variant; note it as better, or stopped on the last fold."""
         result = validate(use_front, use_map)
         if result is None:
             stopped.append(variant)
-            continue
+            return
         tracker.cv_results_[key_of(variant)] = result
         result["harmless"] = tracker._harmless(result)
         scores[variant] = result["score"]
         if (result["harmless"] or not must_be_harmless) and result["score"] < bar:
             better.append(variant)
+
+    variants = {"front end": (True, False), "map": (False, True)}
+    for variant, (use_front, use_map) in list(variants.items()):
+        if all(c is None for c in (front if use_front else maps)):
+            untrained.append(variant)  # too few of a class, or no map
+            continue
+        score(variant, use_front, use_map)
     if len(better) == 2:  # both help alone: together too?
         variants["front end + map"] = (True, True)
-        result = validate(True, True)
-        if result is None:
-            stopped.append("front end + map")
-        else:
-            tracker.cv_results_[key_of("front end + map")] = result
-            result["harmless"] = tracker._harmless(result)
-            scores["front end + map"] = result["score"]
-            if (result["harmless"] or not must_be_harmless) and (result["score"] < bar):
-                better.append("front end + map")
+        score("front end + map", True, True)
     best = min(better, key=scores.get, default="fixed")
     use_front, use_map = variants.get(best, (False, False))
     every = np.arange(len(truth))

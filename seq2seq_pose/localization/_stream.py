@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from .. import geometry
-from ..exceptions import ParameterError, RecordingError
-from ._front_end import _beams
+from .._warnings import warn
+from ..exceptions import DataWarning, ParameterError, RecordingError
+from ._front_end import _beams, odometry_poses
 from ._graph import _gtsam
 from ._registration import ScanToLocalMap
 from ._trust import trusted_step
 
-__all__ = ["TrackerStream"]
+__all__ = ["TrackerStream", "stream_frames"]
 
 
 def _finite_pose(value, what: str) -> np.ndarray:
@@ -177,3 +180,41 @@ class TrackerStream:
             step = self.method.increments(data, np.arange(1))[0]
             self.pose = geometry.compose(self.pose, step)
         return self.pose.copy()
+
+
+def stream_frames(tracker, fitted, start, first, frames, smooth=True):
+    """The poses of consecutive frames of one run through one stream (what
+    :meth:`PoseTracker.predict_chunks` returns).
+
+    ``fitted``: the ``(candidate, matcher)`` for the frames' laser; ``first``
+    the first frame, ``frames`` the rest. ``smooth``: a pose graph's rows as
+    it has them at the end (else each at its time). A graph that gives
+    non-finite poses falls back to the odometry, with a warning.
+    """
+    method, matcher = fitted
+    stream = TrackerStream(tracker, start, _fitted=fitted)
+    online, odometry = [], []
+    for X in itertools.chain([first], frames):
+        tracker._check_X(X)
+        odom = odometry_poses(X, tracker.odometry)
+        odometry.append(odom)
+        if matcher is None:
+            ranges = [None] * len(X)
+        else:
+            ranges = X[_beams(X.columns, matcher.scan_)].to_numpy(np.float64)
+        online.extend(stream.update(r, o) for r, o in zip(ranges, odom))
+    poses = np.array(online).reshape(-1, 3)
+    if stream._run is None:
+        return poses
+    if smooth:
+        poses = stream._run.trajectory()
+    if not np.isfinite(poses).all():
+        warn(
+            "PoseTracker: the pose graph gave non-finite poses (a "
+            "degenerate graph); falling back to the odometry",
+            DataWarning,
+        )
+        poses = geometry.integrate(
+            stream.start, geometry.increments(np.vstack(odometry))
+        )
+    return poses

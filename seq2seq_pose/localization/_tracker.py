@@ -16,7 +16,6 @@ best source, it stays. ``docs/localization.md`` explains the choices.
 from __future__ import annotations
 
 import copy
-import itertools
 import time
 from numbers import Integral, Real
 
@@ -32,12 +31,18 @@ from .._compat import NewParametersLoadAsDefaults
 from .._warnings import warn
 from ..exceptions import DataWarning, ParameterError, RecordingError
 from ..metrics import anchor_rows, anchor_spacing, relation_score
-from ..recording import STAMP, laser_changes, motion_between
+from ..recording import STAMP, motion_between
 from ._candidates import NEEDS_MATCHING, SINGLE_SOURCES, _Method
 from ._front_end import ScanMatcher, _beams, odometry_poses
 from ._fusion import GraphCandidate
 from ._noise import fit_noise_models
-from ._selection import choose_trust, fold_summary, learned_noise
+from ._selection import (
+    choose_trust,
+    fit_summary,
+    fold_summary,
+    learned_noise,
+    time_series_blocks,
+)
 
 __all__ = ["CANDIDATES", "PoseTracker", "odometry_between", "relation_score"]
 
@@ -377,7 +382,6 @@ class PoseTracker(
         self._check_X(X)
         names = self._candidates()
         self.fit_seconds_, self.cv_results_ = {}, {}
-        self._trust_kept = None
         if y is None:
             return self._fit_untrained(X, names)
         truth = np.asarray(y, np.float64)
@@ -386,7 +390,7 @@ class PoseTracker(
                 f"PoseTracker: y must be {len(X)} finite rows of x, y, yaw "
                 f"(radians); got shape {truth.shape}"
             )
-        blocks = self._blocks(len(X), names)
+        blocks = time_series_blocks(len(X), self.n_splits, self.window, names)
         if blocks is None:
             self._keep(X, "odometry", "odometry", self._data(X), truth)
             return self._summarize(X, trained=True)
@@ -432,7 +436,7 @@ class PoseTracker(
         name, j = options[label]
         learned = learned_noise(residuals[j])
         uses_map = _GRAPHS[name][0] if name in _GRAPHS else None
-        trust, self._trust_kept = choose_trust(
+        trust, trust_summary = choose_trust(
             self,
             label,
             name,
@@ -446,34 +450,7 @@ class PoseTracker(
         )
         self._keep(X, label, name, data[j], truth, stamps, learned, trust)
         self.fit_seconds_["selection"] = time.perf_counter() - start
-        return self._summarize(X, trained=True, residuals=residuals[j])
-
-    def _blocks(self, n, names):
-        """The time-series blocks, or None when too few rows to validate on."""
-        # As many folds as the rows allow, up to n_splits: a short recording
-        # still gets a validated choice rather than an error.
-        n_splits = min(self.n_splits, n // (2 * self.window) - 1)
-        if n_splits < 1:
-            if "odometry" not in names:
-                raise RecordingError(
-                    f"PoseTracker: {n} rows are too few to validate on: one "
-                    f"fold needs {4 * self.window} rows (window={self.window})"
-                )
-            # Nothing can be validated: the odometry, which needs no fit, is
-            # the one choice that does no harm.
-            warn(
-                f"PoseTracker: {n} rows are too few to validate on (one fold "
-                f"needs {4 * self.window}); keeping the odometry",
-                DataWarning,
-            )
-            return None
-        if n_splits < self.n_splits:
-            warn(
-                f"PoseTracker: {n} rows allow {n_splits} time-series fold(s) of "
-                f"at least {2 * self.window} rows, not n_splits={self.n_splits}",
-                DataWarning,
-            )
-        return np.array_split(np.arange(n), n_splits + 1)
+        return self._summarize(X, True, residuals[j], trust_summary)
 
     def _validate_fold(self, name, data, truth, stamps, blocks, i, residuals, anchors):
         """Fit on blocks ``0..i-1``, score block ``i`` (between the target's
@@ -525,12 +502,11 @@ class PoseTracker(
         tol = self.harm_tolerance
         floor_m = max(_HARM_FLOOR[0], 2 * self.target_noise_[0])
         floor_deg = max(_HARM_FLOOR[1], np.degrees(2 * self.target_noise_[1]))
-        judged = list(reference["trans_m"])
         return all(
             r["trans_m"].get(h, np.inf) <= (1 + tol) * reference["trans_m"][h] + floor_m
             and r["rot_deg"].get(h, np.inf)
             <= (1 + tol) * reference["rot_deg"][h] + floor_deg
-            for h in judged
+            for h in reference["trans_m"]
         )
 
     def _select(self, options) -> str:
@@ -572,40 +548,18 @@ class PoseTracker(
         self._keep(X, "odometry", "odometry", self._data(X), None)
         return self._summarize(X, trained=False)
 
-    def _summarize(self, X, trained, residuals=None):
+    def _summarize(self, X, trained, residuals=None, trust=None):
         """``fit_summary_``: what was kept, what it fuses, how it validated."""
         name = self.method_.name
-        sources = {
-            "odometry": ["odometry"],
-            "calibrated odometry": ["odometry (calibrated)"],
-            "graph": ["odometry", "scan matching", "map", "loop closures"],
-            "graph without map": ["odometry", "scan matching", "loop closures"],
-            "gaussian graph": ["odometry", "scan matching", "map", "loop closures"],
-            "untrained graph": ["odometry", "scan matching", "loop closures"],
-        }.get(name, [name])
-        summary = {"selected": self.selected_, "fused": sources, "trained": trained}
-        if getattr(self, "_trust_kept", None) is not None:
-            summary["trust"] = dict(self._trust_kept)
-        if residuals is not None:
-            summary["validation_loops"] = len(residuals["loop"])
-            summary["validation_map_registrations"] = len(residuals["map"])
-            summary["target_noise"] = [float(v) for v in self.target_noise_]
-            summary["target_spacing_s"] = float(self.target_spacing_)
-        if self.cv_results_:
-            trusted = summary.get("trust", {}).get("cv_label")
-            kept = self.cv_results_[trusted or self.selected_]
-            odo = self.cv_results_["odometry"]
-            summary["by_horizon"] = {
-                h: {
-                    "trans_m": kept["trans_m"][h],
-                    "rot_deg": kept["rot_deg"][h],
-                    "odometry_trans_m": odo["trans_m"][h],
-                    "odometry_rot_deg": odo["rot_deg"][h],
-                }
-                for h in odo["trans_m"]
-                if h in kept["trans_m"]
-            }
-        self.fit_summary_ = summary
+        if name in _GRAPHS:
+            uses_map = _GRAPHS[name][0]
+            sources = ["odometry", "scan matching", *(["map"] * uses_map)]
+            sources.append("loop closures")
+        else:
+            sources = {"calibrated odometry": ["odometry (calibrated)"]}.get(
+                name, [name]
+            )
+        self.fit_summary_ = fit_summary(self, sources, trained, residuals, trust)
         return self
 
     @property
@@ -675,33 +629,9 @@ class PoseTracker(
             X = pd.concat([first, *rest], ignore_index=True) if rest else first
             X.attrs = first.attrs
             return method.poses(self._data(X, matcher), np.arange(len(X)), start)
-        from ._stream import TrackerStream
+        from ._stream import stream_frames
 
-        stream = TrackerStream(self, start, _fitted=(method, matcher))
-        online, odometry = [], []
-        for X in itertools.chain([first], frames):
-            self._check_X(X)
-            odom = odometry_poses(X, self.odometry)
-            odometry.append(odom)
-            if matcher is None:
-                ranges = [None] * len(X)
-            else:
-                ranges = X[_beams(X.columns, matcher.scan_)].to_numpy(np.float64)
-            online.extend(stream.update(r, o) for r, o in zip(ranges, odom))
-        poses = np.array(online).reshape(-1, 3)
-        run = stream._run
-        if run is None:
-            return poses
-        if smooth:
-            poses = run.trajectory()
-        if not np.isfinite(poses).all():
-            warn(
-                "PoseTracker: the pose graph gave non-finite poses (a "
-                "degenerate graph); falling back to the odometry",
-                DataWarning,
-            )
-            poses = geometry.integrate(start, geometry.increments(np.vstack(odometry)))
-        return poses
+        return stream_frames(self, (method, matcher), start, first, frames, smooth)
 
     def _for_laser(self, X):
         """The matcher and candidate for ``X``'s laser: as fitted, or, where the
@@ -710,7 +640,7 @@ class PoseTracker(
         matcher = self.matcher_
         if matcher is None:
             return None, self.method_
-        changes = _laser_changes(matcher, X, self.feature_names_in_)
+        changes = matcher.laser_changes(X)
         if not changes:
             return matcher, self.method_
         warn(
@@ -750,11 +680,3 @@ class PoseTracker(
         tags.input_tags.two_d_array = False
         tags.target_tags.multi_output = True
         return tags
-
-
-def _laser_changes(matcher, X, fitted_columns) -> list[str]:
-    """How the laser of ``X`` differs from the one ``matcher`` was fitted on."""
-    now = X.attrs.get("laser", {}).get(matcher.scan_, {})
-    before = {**matcher.geometry_, "beams": len(_beams(fitted_columns, matcher.scan_))}
-    after = {**now, "beams": len(_beams(X.columns, matcher.scan_))}
-    return laser_changes(before, after)

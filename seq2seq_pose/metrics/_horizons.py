@@ -148,16 +148,7 @@ def anchor_spacing(stamps, odometry, truth, tolerance=1e-3) -> float:
     Over horizons shorter than this spacing an anchored target is the
     odometry itself (:func:`anchor_rows`).
 
-    Parameters
-    ----------
-    stamps : array-like of shape (n,)
-        Stamps (s) of the rows.
-    odometry : array-like of shape (n, 3)
-        Odometry increments of the rows.
-    truth : array-like of shape (n, 3)
-        Target poses of the rows.
-    tolerance : float, default=1e-3
-        Rad/s within which two rows' rates count as the same.
+    The parameters are those of :func:`anchor_rows`.
 
     Returns
     -------
